@@ -1,0 +1,68 @@
+# Campata: the two commands are `make run` and `make test`. Everything else is a step of those two.
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+CAMPATA := $(VENV)/bin/campata
+NPM_DIR := frontend
+MINIO_BIN ?= $(HOME)/.cache/campata/minio-bin/minio
+export CAMPATA_MINIO_BIN := $(abspath $(MINIO_BIN))
+export CAMPATA_OXIGRAPH_BIN := $(abspath $(VENV)/bin/oxigraph)
+export CAMPATA_SHARED_DATA ?= $(abspath ../shared/data)
+
+.PHONY: help run test install install-python install-frontend install-system install-minio \
+        test-backend test-frontend test-e2e bench bench-registration demo
+
+help:
+	@echo "make run    install and start the platform at http://127.0.0.1:8000 (embedded stores, demo scene)"
+	@echo "make test   install what the tests need and run every suite"
+	@echo "make bench  run the benchmarks and print the measured figures"
+
+# ---- installation -------------------------------------------------------------------------------
+$(VENV)/.installed: backend/pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --disable-pip-version-check --upgrade pip
+	$(PY) -m pip install -q --disable-pip-version-check -e 'backend[test]'
+	touch $@
+
+$(NPM_DIR)/node_modules/.installed: $(NPM_DIR)/package.json $(NPM_DIR)/package-lock.json
+	cd $(NPM_DIR) && npm ci --no-audit --no-fund --loglevel=error
+	touch $@
+
+install-python: $(VENV)/.installed
+install-frontend: $(NPM_DIR)/node_modules/.installed
+install-system:
+	infra/scripts/install-system-deps.sh
+install-minio:
+	infra/scripts/install-minio.sh $(MINIO_BIN)
+install: install-python install-frontend
+
+# ---- the platform -------------------------------------------------------------------------------
+run: install
+	$(CAMPATA) demo --if-empty
+	$(CAMPATA) serve
+
+demo: install-python
+	$(CAMPATA) demo
+
+# ---- tests --------------------------------------------------------------------------------------
+test: install install-system install-minio
+	$(MAKE) --no-print-directory test-backend test-frontend test-e2e
+
+test-backend: install-python
+	$(PY) -m pytest -q tests/backend --doctest-modules backend/campata
+
+test-frontend: install-frontend
+	cd $(NPM_DIR) && npx tsc --noEmit && npx vitest run
+
+test-e2e: install-frontend install-python
+	cd $(NPM_DIR) && npx playwright test
+
+# ---- benchmarks (measured figures, never pass/fail) ---------------------------------------------
+bench: install install-minio
+	$(PY) -m bench.run
+
+bench-registration: install
+	$(PY) -m bench.registration

@@ -1,0 +1,1 @@
+"""Campata: open digital-twin platform for civil infrastructure inspection."""

@@ -1,0 +1,1 @@
+"""Commands of the ``campata`` CLI, one module per part of the platform."""

@@ -1,0 +1,103 @@
+"""Runtime settings, read once from the environment (prefix ``CAMPATA_``) or a ``.env`` file.
+
+The embedded default needs no settings at all: a pyoxigraph store and a filesystem lake under
+``./data``, one process, local mode. Production deployments point the graph at a SPARQL 1.1 endpoint
+and the lake at an S3 API, and must replace every default secret (see :func:`check_secrets`).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+from typing import Literal
+
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+DEFAULT_SECRET = "campata-local-only-secret"
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="CAMPATA_", env_file=".env", extra="ignore")
+
+    mode: Literal["local", "production"] = "local"
+    """``local`` allows default secrets and prints a first admin token; ``production`` refuses them."""
+
+    data_dir: Path = Path("data")
+    """Root of everything the embedded default keeps: ``graph/``, ``lake/``, ``index.sqlite``."""
+
+    host: str = "127.0.0.1"
+    port: int = 8000
+
+    services: str = "all"
+    """Comma-separated routers this process mounts: all, or any of scenes, parser, images, sparql, ntrip."""
+
+    # Graph store: "embedded" (pyoxigraph under data_dir/graph) or "sparql" (a SPARQL 1.1 endpoint).
+    graph: Literal["embedded", "sparql"] = "embedded"
+    graph_query_url: str = ""
+    """SPARQL 1.1 Query endpoint, e.g. ``http://oxigraph:7878/query``."""
+    graph_update_url: str = ""
+    """SPARQL 1.1 Update endpoint, e.g. ``http://oxigraph:7878/update``."""
+    graph_store_url: str = ""
+    """SPARQL 1.1 Graph Store HTTP Protocol endpoint, e.g. ``http://oxigraph:7878/store``."""
+
+    # Data lake: "file" (under data_dir/lake) or "s3" (any S3 API through the minio client).
+    lake: Literal["file", "s3"] = "file"
+    s3_endpoint: str = ""
+    """host:port of the S3 API, without scheme."""
+    s3_secure: bool = True
+    s3_access_key: str = ""
+    s3_secret_key: str = DEFAULT_SECRET
+    s3_bucket: str = "campata"
+    s3_region: str = "us-east-1"
+
+    secret_key: str = DEFAULT_SECRET
+    """Server secret (token pepper). Must be replaced outside local mode."""
+
+    max_ifc_upload_bytes: int = 1024 * 1024 * 1024
+    max_image_upload_bytes: int = 64 * 1024 * 1024
+    max_image_pixels: int = 80_000_000
+
+    sparql_timeout_s: float = 30.0
+    sparql_result_limit: int = 100_000
+
+    @property
+    def graph_dir(self) -> Path:
+        return self.data_dir / "graph"
+
+    @property
+    def lake_dir(self) -> Path:
+        return self.data_dir / "lake"
+
+    @property
+    def index_path(self) -> Path:
+        return self.data_dir / "index.sqlite"
+
+    def service_enabled(self, name: str) -> bool:
+        wanted = {s.strip() for s in self.services.split(",") if s.strip()}
+        return "all" in wanted or name in wanted
+
+
+class InsecureSettingsError(RuntimeError):
+    """Raised at start-up when production mode still uses a default secret."""
+
+
+def check_secrets(settings: Settings) -> None:
+    """Refuse to run outside local mode with any default secret.
+
+    >>> check_secrets(Settings(mode="local"))
+    >>> check_secrets(Settings(mode="production"))
+    Traceback (most recent call last):
+    ...
+    campata.config.InsecureSettingsError: production mode needs CAMPATA_SECRET_KEY set to a non-default value
+    """
+    if settings.mode == "local":
+        return
+    if settings.secret_key == DEFAULT_SECRET:
+        raise InsecureSettingsError("production mode needs CAMPATA_SECRET_KEY set to a non-default value")
+    if settings.lake == "s3" and settings.s3_secret_key == DEFAULT_SECRET:
+        raise InsecureSettingsError("production mode needs CAMPATA_S3_SECRET_KEY set to a non-default value")
+
+
+@lru_cache
+def get_settings() -> Settings:
+    return Settings()

@@ -1,0 +1,61 @@
+"""The FastAPI application: mounts the routers of the services this process runs.
+
+``campata serve`` runs them all in one process on the embedded stores (the embedded default); a
+deployment can run one service per process with ``CAMPATA_SERVICES`` (see docker-compose.yml).
+"""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from importlib import import_module
+
+from fastapi import FastAPI
+
+from campata.config import Settings, check_secrets, get_settings
+
+SERVICE_ROUTERS: dict[str, tuple[str, ...]] = {
+    "scenes": ("campata.api.routes.scenes", "campata.api.routes.models", "campata.api.routes.users"),
+    "parser": ("campata.api.routes.jobs",),
+    "images": ("campata.api.routes.images",),
+    "sparql": ("campata.api.routes.sparql",),
+    "ntrip": ("campata.api.routes.ntrip",),
+}
+"""Service name -> router modules it mounts. Every process also mounts the health router."""
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    settings = settings or get_settings()
+    check_secrets(settings)
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        from campata.platform import open_platform
+
+        platform = open_platform(settings)
+        app.state.platform = platform
+        try:
+            yield
+        finally:
+            platform.close()
+
+    app = FastAPI(
+        title="Campata",
+        summary="Open digital-twin platform for civil infrastructure inspection",
+        version="0.1.0",
+        openapi_url="/api/openapi.json",
+        docs_url="/api/docs",
+        redoc_url=None,
+        lifespan=lifespan,
+    )
+    app.state.settings = settings
+
+    from campata.api.errors import install_error_handlers
+
+    install_error_handlers(app)
+    app.include_router(import_module("campata.api.routes.health").router)
+    for service, modules in SERVICE_ROUTERS.items():
+        if settings.service_enabled(service):
+            for module in modules:
+                app.include_router(import_module(module).router)
+    return app

@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# Debian packages the test suites need: Chromium for Playwright, exiftool as an independent reader.
+set -euo pipefail
+need=()
+[ -x /usr/bin/chromium ] || need+=(chromium chromium-driver)
+command -v exiftool >/dev/null || need+=(libimage-exiftool-perl)
+[ ${#need[@]} -eq 0 ] && exit 0
+SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO=sudo
+echo "install-system-deps: apt-get install ${need[*]}" >&2
+$SUDO apt-get update -qq
+DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${need[@]}" >/dev/null
