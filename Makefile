@@ -52,7 +52,7 @@ test: install install-system install-minio
 	$(MAKE) --no-print-directory test-backend test-frontend test-e2e
 
 test-backend: install-python
-	$(PY) -m pytest -q tests/backend --doctest-modules backend/campata
+	$(PY) -m pytest -c tests/pytest.ini --rootdir . -q tests/backend --doctest-modules backend/campata
 
 test-frontend: install-frontend
 	cd $(NPM_DIR) && npx tsc --noEmit && npx vitest run
