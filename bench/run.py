@@ -1,0 +1,56 @@
+"""Run every platform benchmark in its own process and print the figures each one measured.
+
+``make bench`` calls this. Each benchmark prints its own table and writes ``bench/out/<name>.json``;
+this runner only sequences them (one at a time, so none competes with another for the two cores)
+and lists where the figures went. A benchmark that errors makes the run exit non-zero; a missed
+target never does (targets are printed beside the figures, not asserted).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+PYTHON_BENCHES = [
+    "bench.ifc_to_graph",
+    "bench.nearby",
+    "bench.sparql_lookup",
+    "bench.image_ingest",
+    "bench.element_linking",
+    "bench.ntrip_relay",
+]
+NODE_BENCHES = [
+    "scripts/bench-engine.ts",
+    "scripts/bench-rtk.ts",
+]
+
+
+def _run(cmd: list[str], cwd: Path) -> int:
+    print(f"\n=== {' '.join(cmd)}", flush=True)
+    started = time.perf_counter()
+    code = subprocess.call(cmd, cwd=cwd)
+    print(f"=== exit {code} after {time.perf_counter() - started:.1f} s", flush=True)
+    return code
+
+
+def main() -> int:
+    failed = []
+    for module in PYTHON_BENCHES:
+        if _run([sys.executable, "-m", module, *sys.argv[1:]], ROOT) != 0:
+            failed.append(module)
+    for script in NODE_BENCHES:
+        if _run(["npx", "--no-install", "tsx", script], ROOT / "frontend") != 0:
+            failed.append(script)
+    print(f"\nfigures written under {ROOT / 'bench' / 'out'}")
+    if failed:
+        print("benchmarks that errored: " + ", ".join(failed), file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
