@@ -1,0 +1,142 @@
+"""``campata sparql QUERY``: run a read-only SPARQL query against the configured graph store.
+
+QUERY is the query text, or ``@path`` to read it from a file (``@-`` reads standard input). The
+answer prints as a table (SELECT, ASK) or Turtle (CONSTRUCT, DESCRIBE) unless ``--format`` names
+another serialisation. The same limits as the ``/sparql`` endpoint apply; updates are refused.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from campata.api.routes.sparql import is_update, leading_keyword, query_form
+from campata.config import Settings
+from campata.stores.graph.base import (
+    GraphStoreError,
+    QueryForm,
+    ResultFormat,
+    SparqlSyntaxError,
+    SparqlTimeoutError,
+)
+
+_FORMATS = {
+    "json": ResultFormat.JSON,
+    "xml": ResultFormat.XML,
+    "csv": ResultFormat.CSV,
+    "tsv": ResultFormat.TSV,
+    "turtle": ResultFormat.TURTLE,
+    "ntriples": ResultFormat.NTRIPLES,
+}
+
+
+def _fail(message: str) -> typer.Exit:
+    typer.echo(f"error: {message}", err=True)
+    return typer.Exit(1)
+
+
+def _query_text(argument: str) -> str:
+    if argument == "@-":
+        return sys.stdin.read()
+    if argument.startswith("@"):
+        path = Path(argument[1:])
+        try:
+            return path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as error:
+            raise _fail(f"cannot read the query from {path}: {error}") from None
+    return argument
+
+
+def _term_text(term: dict) -> str:
+    """A SPARQL Results JSON term (SPARQL 1.1 Query Results JSON Format §3.2.2) as table text."""
+    value = term["value"]
+    if term["type"] == "uri":
+        return value
+    if term["type"] == "bnode":
+        return f"_:{value}"
+    if "xml:lang" in term:
+        return f"{value}@{term['xml:lang']}"
+    return value
+
+
+def _print_table(answer: dict, truncated: bool, limit: int) -> None:
+    console = Console(soft_wrap=True)
+    if "boolean" in answer:
+        console.print("true" if answer["boolean"] else "false")
+        return
+    variables = answer["head"]["vars"]
+    rows = answer["results"]["bindings"]
+    table = Table(*variables, show_lines=False)
+    for row in rows:
+        table.add_row(*(_term_text(row[v]) if v in row else "" for v in variables))
+    console.print(table)
+    note = f"{len(rows)} row{'s' if len(rows) != 1 else ''}"
+    if truncated:
+        note += f" (truncated at the limit of {limit})"
+    typer.echo(note, err=True)
+
+
+def sparql(
+    query: Annotated[str, typer.Argument(help="Query text, or @FILE (@- for standard input)")],
+    output_format: Annotated[
+        str,
+        typer.Option("--format", "-f", help="table, json, xml, csv, tsv (SELECT/ASK); turtle, ntriples"),
+    ] = "table",
+    limit: Annotated[int | None, typer.Option(help="Most solutions or triples (default: the endpoint's)")] = None,
+    timeout_s: Annotated[float | None, typer.Option("--timeout", help="Seconds (default: the endpoint's)")] = None,
+) -> None:
+    """Run a SPARQL query over the knowledge graph and print the answer."""
+    text = _query_text(query)
+    if is_update(text):
+        raise _fail(
+            f"SPARQL Update ({leading_keyword(text)}) is refused: this command is read-only; "
+            "the knowledge graph changes through the platform (campata import-ifc, the API)"
+        )
+    form = query_form(text) or QueryForm.SELECT
+    tabular = form in (QueryForm.SELECT, QueryForm.ASK)
+    name = output_format.lower()
+    if name == "table":
+        result_format = ResultFormat.JSON if tabular else ResultFormat.TURTLE
+    elif name in _FORMATS and (_FORMATS[name] in (ResultFormat.TURTLE, ResultFormat.NTRIPLES)) != tabular:
+        result_format = _FORMATS[name]
+    else:
+        choices = "table, json, xml, csv, tsv" if tabular else "table, turtle, ntriples"
+        raise _fail(f"format {output_format!r} is not available for a {form.value} query; choose {choices}")
+
+    settings = Settings()
+    limit = settings.sparql_result_limit if limit is None else limit
+    timeout_s = settings.sparql_timeout_s if timeout_s is None else timeout_s
+    from campata.stores.graph import open_graph_store
+
+    try:
+        store = open_graph_store(settings)
+    except (GraphStoreError, OSError) as error:
+        raise _fail(f"cannot open the graph store: {error}") from None
+    try:
+        result = store.query(text, result_format, timeout_s=timeout_s, limit=limit)
+    except SparqlSyntaxError as error:
+        raise _fail(f"SPARQL syntax error: {error}") from None
+    except SparqlTimeoutError:
+        raise _fail(f"the query ran past the time limit of {timeout_s:g} s") from None
+    except GraphStoreError as error:
+        raise _fail(f"graph store unavailable: {error}") from None
+    finally:
+        store.close()
+
+    if name == "table" and tabular:
+        _print_table(json.loads(result.body), result.truncated, limit)
+        return
+    sys.stdout.buffer.write(result.body)
+    sys.stdout.flush()
+    if result.truncated:
+        typer.echo(f"(truncated at the limit of {limit})", err=True)
+
+
+def register(app: typer.Typer) -> None:
+    app.command("sparql")(sparql)
