@@ -72,3 +72,26 @@ def image_iri(sha256: str) -> str:
 
 def user_iri(username: str) -> str:
     return f"urn:campata:user:{_safe(username)}"
+
+# ---- IFC to RDF (added for the parser service) ---------------------------------------------------
+QUDT = "http://qudt.org/schema/qudt/"
+"""QUDT schema: ``qudt:unit`` links a property value node to its QUDT unit IRI."""
+
+IFCOWL = {
+    "IFC2X3": "https://w3id.org/ifc/IFC2X3_TC1#",
+    "IFC4": "https://w3id.org/ifc/IFC4_ADD2_TC1#",
+    "IFC4X3_ADD2": "https://w3id.org/ifc/IFC4X3_ADD2#",
+}
+"""ifcOWL namespace of each supported IFC schema (buildingSMART's persistent w3id.org IRIs)."""
+
+
+def ifcowl_namespace(schema: str) -> str:
+    """ifcOWL namespace for a schema identifier as ifcopenshell reports it (IFC4X3 is ADD2).
+
+    >>> ifcowl_namespace("IFC4X3")
+    'https://w3id.org/ifc/IFC4X3_ADD2#'
+    """
+    key = schema.upper()
+    if key.startswith("IFC4X3"):
+        key = "IFC4X3_ADD2"
+    return IFCOWL.get(key, f"https://w3id.org/ifc/{key}#")

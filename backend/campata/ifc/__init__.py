@@ -1,0 +1,1 @@
+"""Pure IFC topics: opening files with typed errors, units, georeferencing."""

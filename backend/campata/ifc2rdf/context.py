@@ -1,0 +1,71 @@
+"""What every step of one IFC-to-graph conversion shares: the file, the writer and the IRIs.
+
+Predicates and classes used by the conversion are listed here once, so the shape of the graph can
+be read in one place (it is documented in :mod:`campata.ifc2rdf.convert`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import ifcopenshell
+
+from campata import vocab
+from campata.ifc2rdf.ntriples import NTriplesWriter, iri, literal
+
+RDF_TYPE = iri(vocab.RDF + "type")
+RDFS_LABEL = iri(vocab.RDFS + "label")
+RDF_VALUE = iri(vocab.RDF + "value")
+GLOBAL_ID = iri(vocab.CAMPATA + "globalId")
+IFC_CLASS = iri(vocab.CAMPATA + "ifcClass")
+BOT_ELEMENT = iri(vocab.BOT + "Element")
+BOT_CONTAINS_ELEMENT = iri(vocab.BOT + "containsElement")
+BOT_HAS_ELEMENT = iri(vocab.BOT + "hasElement")
+BOT_CONTAINS_ZONE = iri(vocab.BOT + "containsZone")
+BOT_HAS_SUB_ELEMENT = iri(vocab.BOT + "hasSubElement")
+AGGREGATES = iri(vocab.CAMPATA + "aggregates")
+IN_MODEL = iri(vocab.CAMPATA + "inModel")
+
+
+@dataclass
+class GraphContext:
+    """State of one conversion: IRIs minted per entity id, the warnings gathered so far."""
+
+    ifc_file: ifcopenshell.file
+    model_id: str
+    writer: NTriplesWriter
+    ifcowl: str
+    terms: dict[int, str] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+    _seen_global_ids: set[str] = field(default_factory=set)
+
+    @property
+    def model_term(self) -> str:
+        return iri(vocab.model_iri(self.model_id))
+
+    def term(self, entity: ifcopenshell.entity_instance) -> str:
+        """IRI term of an IfcRoot entity (minted from its GlobalId, see vocab.element_iri)."""
+        key = entity.id()
+        found = self.terms.get(key)
+        if found is None:
+            global_id = entity.GlobalId
+            if global_id in self._seen_global_ids:
+                self.warnings.append(
+                    f"duplicate GlobalId {global_id} (#{key}); its triples merge with the first"
+                )
+            self._seen_global_ids.add(global_id)
+            found = iri(vocab.element_iri(self.model_id, global_id))
+            self.terms[key] = found
+        return found
+
+    def class_term(self, ifc_class: str) -> str:
+        return iri(self.ifcowl + ifc_class)
+
+    def describe(self, entity: ifcopenshell.entity_instance, term: str) -> None:
+        """rdf:type its ifcOWL class, rdfs:label its Name, its GlobalId."""
+        add = self.writer.add
+        add(term, RDF_TYPE, self.class_term(entity.is_a()))
+        name = entity.Name
+        if name:
+            add(term, RDFS_LABEL, literal(name))
+        add(term, GLOBAL_ID, literal(entity.GlobalId))
