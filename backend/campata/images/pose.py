@@ -1,0 +1,120 @@
+"""The camera pose and intrinsics of a photo, as read from its metadata.
+
+Value objects shared by the reader (:mod:`campata.images.reader`), placement, element linking and the
+API. Frames and angle conventions: :mod:`campata.images.orientation`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from datetime import datetime
+from typing import Literal
+
+from campata.images.orientation import Quaternion
+
+PoseSource = Literal["campata-xmp", "gpano", "drone-dji", "exif-gps"]
+OrientationKnown = Literal["full", "heading", "none"]
+"""``full``: heading, pitch and roll measured; ``heading``: only the heading (pitch and roll assumed
+0, with :data:`UNKNOWN_TILT_UNCERTAINTY_DEG`); ``none``: a position without orientation."""
+
+UNKNOWN_TILT_UNCERTAINTY_DEG = 30.0
+"""Stated 1-sigma pitch/roll uncertainty when a photo says only its heading (a hand-held phone)."""
+
+
+@dataclass(frozen=True)
+class Intrinsics:
+    """Pinhole intrinsics in pixels of an image ``width_px`` x ``height_px`` (pixel centres at +0.5;
+    u to the right, v down; the principal point (cx, cy) in the same pixel coordinates)."""
+
+    width_px: int
+    height_px: int
+    fx_px: float
+    fy_px: float
+    cx_px: float
+    cy_px: float
+    source: str
+    """campata-xmp | campata-xmp-fov | exif-focal-35mm | exif-focal-plane | default"""
+
+    @property
+    def hfov_deg(self) -> float:
+        return math.degrees(2.0 * math.atan(self.width_px / (2.0 * self.fx_px)))
+
+    @property
+    def vfov_deg(self) -> float:
+        return math.degrees(2.0 * math.atan(self.height_px / (2.0 * self.fy_px)))
+
+    @classmethod
+    def from_fov(cls, width_px: int, height_px: int, hfov_deg: float, vfov_deg: float | None, source: str) -> Intrinsics:
+        fx = width_px / (2.0 * math.tan(math.radians(hfov_deg) / 2.0))
+        fy = fx if vfov_deg is None else height_px / (2.0 * math.tan(math.radians(vfov_deg) / 2.0))
+        return cls(width_px, height_px, fx, fy, width_px / 2.0, height_px / 2.0, source)
+
+    def scaled_to(self, width_px: int, height_px: int) -> Intrinsics:
+        """The same camera for the image as stored (the metadata may describe another size)."""
+        if (width_px, height_px) == (self.width_px, self.height_px):
+            return self
+        sx, sy = width_px / self.width_px, height_px / self.height_px
+        return Intrinsics(
+            width_px, height_px, self.fx_px * sx, self.fy_px * sy, self.cx_px * sx, self.cy_px * sy, self.source
+        )
+
+    def to_json(self) -> dict:
+        d = asdict(self)
+        d["hfov_deg"] = self.hfov_deg
+        d["vfov_deg"] = self.vfov_deg
+        return d
+
+
+@dataclass(frozen=True)
+class CameraPose:
+    """Geographic 6-DoF pose of the camera when the photo was taken."""
+
+    latitude_deg: float
+    longitude_deg: float
+    altitude_m: float | None
+    """Height above mean sea level."""
+    source: PoseSource
+    registration_mode: str
+    """rtk | vio-only | aligning | gnss | manual (Campata), drone-gnss | drone-rtk, phone-gnss, camera-gnss."""
+    position_uncertainty_m: float
+    """1-sigma horizontal position uncertainty."""
+    orientation: OrientationKnown
+    q_cameraToEnu: Quaternion | None = None
+    heading_deg: float | None = None
+    pitch_deg: float | None = None
+    roll_deg: float | None = None
+    heading_uncertainty_deg: float | None = None
+    tilt_uncertainty_deg: float | None = None
+    vertical_uncertainty_m: float | None = None
+    altitude_ellipsoid_m: float | None = None
+    relative_altitude_m: float | None = None
+    """Height above the take-off point (drones)."""
+    heading_reference: Literal["true", "magnetic-corrected"] | None = None
+    magnetic_declination_deg: float | None = None
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+    def to_json(self) -> dict:
+        d = asdict(self)
+        d["notes"] = list(self.notes)
+        return d
+
+
+@dataclass(frozen=True)
+class ImageMetadata:
+    """Everything the reader got out of one JPEG."""
+
+    width_px: int
+    height_px: int
+    exif: dict
+    """Every EXIF tag by name, JSON-able (rationals as floats, or null for a zero denominator)."""
+    xmp: dict
+    """Every simple XMP property as ``prefix:Name``."""
+    captured_at: datetime | None
+    """Capture time, timezone-aware UTC when the file says so; naive when it gives no offset."""
+    pose: CameraPose | None
+    pose_problem: str | None
+    """Why no pose: 'no position in the metadata' or what was invalid (the photo is kept, unregistered)."""
+    intrinsics: Intrinsics
+    make: str | None = None
+    model: str | None = None
