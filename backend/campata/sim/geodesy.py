@@ -1,0 +1,74 @@
+"""Exact WGS-84 geodesy for the simulator and the benchmark: geodetic <-> ECEF through PROJ (pyproj),
+and East-North-Up tangent frames at a stated origin.
+
+Heights here are ellipsoidal; callers add the geoid undulation to MSL heights first.
+
+>>> import numpy as np
+>>> frame = EnuFrame(40.86919, 14.25741, 150.0)
+>>> enu = frame.to_enu(np.array([40.86919]), np.array([14.25741]), np.array([152.0]))
+>>> np.round(enu, 6).tolist()
+[[0.0, 0.0, 2.0]]
+>>> lat, lon, h = frame.to_geodetic(np.array([[100.0, -50.0, 1.0]]))
+>>> np.allclose(frame.to_enu(lat, lon, h), [[100.0, -50.0, 1.0]], atol=1e-6)
+True
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pyproj import Transformer
+
+# EPSG:4979 (WGS 84 geographic 3D, lat/lon degrees + ellipsoidal height) <-> EPSG:4978 (WGS 84 ECEF).
+_TO_ECEF = Transformer.from_crs("EPSG:4979", "EPSG:4978", always_xy=True)
+
+
+def ecef_to_enu_rotation(lat_deg: np.ndarray, lon_deg: np.ndarray) -> np.ndarray:
+    """Rotations (N, 3, 3) taking ECEF vectors to the ENU frame at each (lat, lon).
+
+    Rows: east, north, up unit vectors in ECEF (Hofmann-Wellenhof et al., *GNSS*, 2008, eq. 10.21).
+    """
+    lat = np.radians(np.atleast_1d(np.asarray(lat_deg, dtype=float)))
+    lon = np.radians(np.atleast_1d(np.asarray(lon_deg, dtype=float)))
+    sl, cl, so, co = np.sin(lat), np.cos(lat), np.sin(lon), np.cos(lon)
+    z = np.zeros_like(lat)
+    return np.stack([
+        np.stack([-so, co, z], -1),
+        np.stack([-sl * co, -sl * so, cl], -1),
+        np.stack([cl * co, cl * so, sl], -1),
+    ], -2)
+
+
+def geodetic_to_ecef(lat_deg, lon_deg, h_ellipsoid_m) -> np.ndarray:
+    """(N, 3) ECEF metres of WGS-84 geodetic points."""
+    x, y, z = _TO_ECEF.transform(np.asarray(lon_deg, float), np.asarray(lat_deg, float),
+                                 np.asarray(h_ellipsoid_m, float))
+    return np.column_stack([np.atleast_1d(x), np.atleast_1d(y), np.atleast_1d(z)])
+
+
+def ecef_to_geodetic(ecef: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(lat_deg, lon_deg, h_ellipsoid_m) of ECEF points (N, 3); longitudes in [-180, 180]."""
+    ecef = np.atleast_2d(ecef)
+    lon, lat, h = _TO_ECEF.transform(ecef[:, 0], ecef[:, 1], ecef[:, 2], direction="INVERSE")
+    return np.atleast_1d(lat), np.atleast_1d(lon), np.atleast_1d(h)
+
+
+class EnuFrame:
+    """The East-North-Up tangent frame at a geodetic origin (ellipsoidal height)."""
+
+    def __init__(self, lat0_deg: float, lon0_deg: float, h0_ellipsoid_m: float) -> None:
+        self.lat0_deg, self.lon0_deg, self.h0_ellipsoid_m = lat0_deg, lon0_deg, h0_ellipsoid_m
+        self.origin_ecef = geodetic_to_ecef([lat0_deg], [lon0_deg], [h0_ellipsoid_m])[0]
+        self.r_ecef_to_enu = ecef_to_enu_rotation(lat0_deg, lon0_deg)[0]
+
+    def to_enu(self, lat_deg, lon_deg, h_ellipsoid_m) -> np.ndarray:
+        """(N, 3) ENU metres of geodetic points."""
+        return (geodetic_to_ecef(lat_deg, lon_deg, h_ellipsoid_m) - self.origin_ecef) @ self.r_ecef_to_enu.T
+
+    def to_geodetic(self, enu: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(lat_deg, lon_deg, h_ellipsoid_m) of ENU points (N, 3)."""
+        ecef = np.atleast_2d(enu) @ self.r_ecef_to_enu + self.origin_ecef
+        return ecef_to_geodetic(ecef)
+
+    def rotation_to_local_enu(self, lat_deg, lon_deg) -> np.ndarray:
+        """Rotations (N, 3, 3) from this frame's axes to the ENU axes at each (lat, lon)."""
+        return ecef_to_enu_rotation(lat_deg, lon_deg) @ self.r_ecef_to_enu.T

@@ -1,0 +1,219 @@
+"""Assemble a simulated session (true motion, VIO track, GNSS fixes) and its records.
+
+``simulate(name, seed)`` is deterministic: the same scenario, seed, duration and RTK rate give the
+same session, byte for byte once written. Each part draws from its own child of
+``SeedSequence([seed, crc32(scenario name)])``.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import math
+import zlib
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from campata.sim import gnss as gnss_model
+from campata.sim import trajectory as traj_model
+from campata.sim import vio as vio_model
+from campata.sim.geodesy import EnuFrame
+from campata.sim.rotations import quat_from_matrix
+from campata.sim.scenarios import Scenario, ScenarioDurationError, get_scenario
+
+T0_S = 1.0
+"""Device time of the first XR frame."""
+GNSS_EPOCH0 = dt.datetime(2024, 5, 16, 11, 50, 0, tzinfo=dt.timezone.utc)
+"""GNSS time of the first epoch (a whole second)."""
+
+
+@dataclass
+class SimulatedSession:
+    scenario: Scenario
+    seed: int
+    duration_s: float
+    rtk_hz: int
+    frame: EnuFrame
+    """Site ENU frame (origin on the ground at the site, ellipsoidal height)."""
+    traj: traj_model.Trajectory
+    vio: vio_model.VioTrack
+    gnss: gnss_model.GnssEpochs
+    deck: tuple[float, float] | None
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    # --- derived geodetic quantities -------------------------------------------------------------
+    def truth_geodetic(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(lat, lon, alt MSL, q_viewer_to_enu (N, 4) at the viewer) for every XR frame."""
+        lat, lon, h = self.frame.to_geodetic(self.traj.p_viewerInEnu)
+        r_local = self.frame.rotation_to_local_enu(lat, lon) @ self.traj.r_viewerToEnu
+        return lat, lon, h - self.scenario.site.geoid_undulation_m, quat_from_matrix(r_local)
+
+    def true_antenna_at(self, t: np.ndarray) -> np.ndarray:
+        """(K, 3) true viewer (= antenna) position in the site ENU frame at device times ``t``."""
+        p = self.traj.p_viewerInEnu
+        return np.column_stack([np.interp(t, self.traj.t, p[:, i]) for i in range(3)])
+
+    def fixes_geodetic(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(lat, lon, h ellipsoid) of every epoch's fix (delivered or not)."""
+        p = self.true_antenna_at(self.gnss.t_epoch) + self.gnss.err_enu_m
+        return self.frame.to_geodetic(p)
+
+    # --- records ---------------------------------------------------------------------------------
+    def lines(self):
+        """The session log as JSON Lines strings (meta first, then records in non-decreasing t)."""
+        import json
+
+        yield json.dumps(self.meta, separators=(",", ":"))
+        lat, lon, alt, q_truth = self.truth_geodetic()
+        q_xr = quat_from_matrix(self.vio.r_viewerToXr)
+        p_xr = self.vio.p_viewerInXr
+        t = self.traj.t
+        emulated = self.vio.emulated
+        resets = set(self.vio.reset_indices)
+
+        g = self.gnss
+        flat, flon, fh = self.fixes_geodetic()
+        n_geoid = self.scenario.site.geoid_undulation_m
+        fixes = []
+        for i in np.flatnonzero(g.delivered):
+            gnss_time = GNSS_EPOCH0 + dt.timedelta(seconds=round(i / self.rtk_hz, 6))
+            fixes.append((
+                float(g.t_arrival[i]),
+                '{"type":"fix","t":%.6f,"lat":%.10f,"lon":%.10f,"alt":%.4f,"alt_ellipsoid":%.4f,'
+                '"hacc":%.3f,"vacc":%.3f,"fix":"%s","gnss_time":"%s","satellites":%d,"source":"sim"}'
+                % (g.t_arrival[i], flat[i], _lon180(flon[i]), fh[i] - n_geoid, fh[i], g.hacc_m[i], g.vacc_m[i],
+                   g.fix_type[i], gnss_time.strftime("%Y-%m-%dT%H:%M:%S.%f")[:-3] + "Z", g.satellites[i]),
+            ))
+        fi = 0
+        for k in range(len(t)):
+            while fi < len(fixes) and fixes[fi][0] <= t[k]:
+                yield fixes[fi][1]
+                fi += 1
+            if k in resets:
+                yield '{"type":"reset","t":%.6f}' % t[k]
+            px, py, pz = p_xr[k]
+            qx, qy, qz, qw = q_xr[k]
+            emu = ',"emulated_position":true' if emulated[k] else ""
+            yield ('{"type":"xr","t":%.6f,"position":{"x":%.6f,"y":%.6f,"z":%.6f},'
+                   '"orientation":{"x":%.8f,"y":%.8f,"z":%.8f,"w":%.8f}%s}' % (t[k], px, py, pz, qx, qy, qz, qw, emu))
+            tx, ty, tz, tw = q_truth[k]
+            yield ('{"type":"truth","t":%.6f,"lat":%.11f,"lon":%.11f,"alt":%.5f,'
+                   '"q_viewer_to_enu":{"x":%.9f,"y":%.9f,"z":%.9f,"w":%.9f}}'
+                   % (t[k], lat[k], _lon180(lon[k]), alt[k], tx, ty, tz, tw))
+        for _, line in fixes[fi:]:
+            yield line
+
+
+def _lon180(lon: float) -> float:
+    return (lon + 180.0) % 360.0 - 180.0 if not -180.0 <= lon <= 180.0 else lon
+
+
+def assumptions(scenario: Scenario, rtk_hz: int, deck: tuple[float, float] | None) -> dict[str, Any]:
+    """The noise assumptions of a session, as written in its meta line."""
+    g, v, tr = gnss_model, vio_model, traj_model
+    kind, width = scenario.latency_jitter
+    jitter = {"none": "no jitter", "uniform": f"+/- {width * 1000:.0f} ms uniform jitter",
+              "normal": f"{width * 1000:.0f} ms (1 sigma) normal jitter, clipped at 3 sigma"}[kind]
+    out: dict[str, Any] = {
+        "hacc": "1-sigma radial horizontal error (distance RMS): east and north errors each N(0, hAcc^2/2)",
+        "vacc": f"1-sigma vertical error; vAcc = hAcc x {g.VACC_RATIO_RANGE[0]}-{g.VACC_RATIO_RANGE[1]}",
+        "rtk_fixed": (f"hAcc {g.HACC_FIXED_RANGE_M[0] * 1000:.0f}-{g.HACC_FIXED_RANGE_M[1] * 1000:.0f} mm "
+                      f"(Gauss-Markov {g.HACC_TAU_S:.0f} s through the normal CDF, 1 mm steps); errors consistent "
+                      f"with hAcc/vAcc, first-order Gauss-Markov per axis, correlation time {g.FIXED_ERROR_TAU_S:.0f} s"),
+        "latency": f"fix arrival = GNSS epoch + {scenario.latency_s:.2f} s, {jitter}, in order; "
+                   f"{g.DROP_PROBABILITY * 100:.1f} % of fixes lost on the link",
+        "vio_drift": (f"translation {v.DRIFT_H_FRACTION * 100:.2f} % of distance walked (azimuth random walk, "
+                      f"{v.DRIFT_DIRECTION_LENGTH_M:.0f} m/rad^2), vertical Gauss-Markov {v.DRIFT_V_FRACTION * 100:.1f} % "
+                      f"over {v.DRIFT_V_LENGTH_M:.0f} m; with the yaw walk about 0.8 % of distance (paper's h)"),
+        "vio_yaw_random_walk": f"{v.YAW_RANDOM_WALK_DEG_PER_SQRT_S} deg/sqrt(s)",
+        "vio_frame_noise": (f"white, {v.FRAME_NOISE_POS_M * 1000:.1f} mm and {v.FRAME_NOISE_ROT_DEG} deg per axis "
+                            "(upper bounds from second differences of the shared ARKit walk)"),
+        "xr_frame": "local-floor: origin on the floor below the start, -z along the initial gaze, y up; yaw vs North unknown",
+        "motion": (f"walk {tr.WALK_SPEED_MPS} m/s (+/-{tr.SPEED_VARIATION * 100:.0f} %), turns "
+                   f"{tr.TURN_ANGLE_DEG[0]:.0f}-{tr.TURN_ANGLE_DEG[1]:.0f} deg every {tr.TURN_GAP_S[0]:.0f}-{tr.TURN_GAP_S[1]:.0f} s, "
+                   f"stops {tr.STOP_DURATION_S[0]:.0f}-{tr.STOP_DURATION_S[1]:.0f} s every {tr.STOP_GAP_S[0]:.0f}-{tr.STOP_GAP_S[1]:.0f} s; "
+                   f"device at {tr.EYE_HEIGHT_M} m, step bob {tr.STEP_BOB_SD_M * 1000:.0f} mm, hand sway "
+                   f"{tr.HAND_SWAY_H_SD_M * 1000:.0f}/{tr.HAND_SWAY_V_SD_M * 1000:.0f} mm, look-around {tr.LOOK_YAW_SD_DEG:.0f} deg"),
+        "antenna": "at the viewer (no lever arm)",
+        "geoid_undulation": f"{scenario.site.geoid_undulation_m} m, {scenario.site.undulation_source}",
+        "rtk_hz": rtk_hz,
+        "xr_hz": traj_model.XR_HZ,
+    }
+    if deck is not None:
+        out["under_deck"] = (
+            f"{deck[0]:.0f}-{deck[1]:.0f} s: float (hAcc < {g.FLOAT_BELOW_M:.0f} m) or single, hAcc "
+            f"{g.DECK_HACC_RANGE_M[0]}-{g.DECK_HACC_RANGE_M[1]} m with the paper's Table 3 mean 2.780 m and SD 2.057 m "
+            f"(Kumaraswamy marginal, Gauss-Markov {g.DECK_HACC_TAU_S:.0f} s); errors consistent with hAcc, "
+            f"Gauss-Markov {g.DECK_ERROR_TAU_S:.0f} s; after the deck float re-convergence ({g.RECONVERGENCE_TAU_S:.0f} s) "
+            f"and RTK fixed {g.FIXED_RETURNS_AFTER_S[0]:.0f}-{g.FIXED_RETURNS_AFTER_S[1]:.0f} s later"
+        )
+    if scenario.multipath:
+        out["multipath"] = (
+            f"bursts of {g.MULTIPATH_DURATION_S[0]:.0f}-{g.MULTIPATH_DURATION_S[1]:.0f} s every "
+            f"{g.MULTIPATH_GAP_S[0]:.0f}-{g.MULTIPATH_GAP_S[1]:.0f} s: fixed, hAcc 14-25 mm, but offset "
+            f"{g.MULTIPATH_OFFSET_M[0]}-{g.MULTIPATH_OFFSET_M[1]} m horizontally"
+        )
+    if scenario.resets:
+        out["tracking_resets"] = (
+            f"tracking lost {v.LOST_S} s (emulated_position) then a reset every "
+            f"{v.RESET_GAP_S[0]:.0f}-{v.RESET_GAP_S[1]:.0f} s: new origin and yaw, no transform given"
+        )
+    return out
+
+
+def simulate(
+    name: str, seed: int, duration_s: float | None = None, rtk_hz: int | None = None
+) -> SimulatedSession:
+    """Simulate scenario ``name`` with ``seed``; defaults: the scenario's duration and RTK rate."""
+    scenario = get_scenario(name)
+    duration = float(duration_s if duration_s is not None else scenario.duration_s)
+    if not math.isfinite(duration) or duration < scenario.min_duration_s:
+        raise ScenarioDurationError(
+            f"scenario {name!r} needs a duration of at least {scenario.min_duration_s:.0f} s, got {duration_s}"
+        )
+    hz = int(rtk_hz if rtk_hz is not None else scenario.rtk_hz)
+    if hz not in (1, 5):
+        raise ValueError(f"RTK rate must be 1 or 5 Hz, got {rtk_hz}")
+    ss = np.random.SeedSequence([int(seed), zlib.crc32(name.encode())])
+    r_traj, r_vio, r_gnss = (np.random.default_rng(s) for s in ss.spawn(3))
+
+    site = scenario.site
+    frame = EnuFrame(site.lat_deg, site.lon_deg, site.ground_alt_m + site.geoid_undulation_m)
+    traj = traj_model.generate_trajectory(r_traj, scenario, duration, T0_S)
+    vio = vio_model.simulate_vio(r_vio, traj, scenario.resets)
+    deck = scenario.deck_interval(duration)
+    deck_dev = (T0_S + deck[0], T0_S + deck[1]) if deck else None
+    kind, width = scenario.latency_jitter
+    max_latency = scenario.latency_s + (3 * width if kind == "normal" else width)
+    t_first = T0_S + r_gnss.uniform(0.0, 1.0 / hz)
+    gnss = gnss_model.simulate_gnss(
+        r_gnss, t_first, float(traj.t[-1]) - max_latency - 0.01, hz, deck=deck_dev,
+        multipath=scenario.multipath, latency_s=scenario.latency_s, latency_jitter=scenario.latency_jitter,
+    )
+
+    session = SimulatedSession(scenario, int(seed), duration, hz, frame, traj, vio, gnss, deck_dev)
+    session.meta = {
+        "type": "meta",
+        "format": "campata-session",
+        "version": 1,
+        "source": "simulator",
+        "created": GNSS_EPOCH0.strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "scenario": name,
+        "seed": int(seed),
+        "geoid_undulation_m": site.geoid_undulation_m,
+        "device": {"xr_runtime": "campata sim", "xr_hz": traj_model.XR_HZ, "reference_space": "local-floor"},
+        "receiver": {"transport": "sim", "rtk_hz": hz},
+        "site": {"name": site.name, "lat": site.lat_deg, "lon": site.lon_deg, "ground_alt": site.ground_alt_m},
+        "clock": {"t_epoch0": round(t_first, 6), "gnss_epoch0": GNSS_EPOCH0.strftime("%Y-%m-%dT%H:%M:%S.000Z")},
+        "events": {
+            "walking_start_t": round(traj.walking_start_t, 6),
+            "under_deck": [round(deck_dev[0], 6), round(deck_dev[1], 6)] if deck_dev else None,
+            "rtk_fixed_returns_t": gnss.fixed_returns_t,
+            "multipath_bursts": [[round(a, 3), round(b, 3), round(m, 3)] for a, b, m in gnss.multipath_bursts],
+            "resets_t": [round(float(traj.t[k]), 6) for k in vio.reset_indices],
+            "standing": [[T0_S + a, T0_S + b] for a, b in scenario.standing],
+        },
+        "assumptions": assumptions(scenario, hz, deck_dev),
+    }
+    return session
