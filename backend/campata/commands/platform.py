@@ -1,5 +1,190 @@
+"""``campata serve``, ``campata demo``, ``campata import-ifc`` and ``campata rebuild-index``.
+
+Each prints what it did on stdout; errors go to stderr with exit code 1. They open the stores named
+by the ``CAMPATA_*`` settings; with the embedded store, only one process may hold it, so ``demo``
+and ``import-ifc`` run while ``serve`` is stopped (``make run`` runs ``demo --if-empty`` first).
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Annotated
+
 import typer
+
+from campata.config import InsecureSettingsError, Settings, check_secrets
+
+
+def _fail(message: str) -> typer.Exit:
+    typer.echo(f"error: {message}", err=True)
+    return typer.Exit(1)
+
+
+@contextmanager
+def _platform(settings: Settings) -> Iterator:
+    """Open the platform (job workers in this process, converter in-process); any platform error
+    ends the command with exit 1 and a message."""
+    from campata.ifc.errors import IfcError
+    from campata.platform import open_platform
+    from campata.services.errors import PlatformError
+    from campata.stores.graph.base import GraphStoreError
+    from campata.stores.lake.base import LakeError
+
+    try:
+        check_secrets(settings)
+        platform = open_platform(settings, start_jobs=True, isolate_jobs=False)
+    except InsecureSettingsError as e:
+        raise _fail(str(e)) from None
+    except (GraphStoreError, LakeError, OSError) as e:
+        hint = " (is 'campata serve' running on the same data directory?)" if "lock" in str(e).lower() else ""
+        raise _fail(f"could not open the stores: {e}{hint}") from None
+    try:
+        yield platform
+    except (PlatformError, IfcError) as e:
+        raise _fail(str(e)) from None
+    except (GraphStoreError, LakeError) as e:
+        raise _fail(f"a store failed: {e}") from None
+    finally:
+        platform.close()
+
+
+def _wait_for_job(platform, job_id: str) -> object:
+    """Print the job's stages as it runs; return it when finished."""
+    last = None
+    while True:
+        job = platform.index.get_job(job_id)
+        if job.finished:
+            return job
+        if job.stage != last:
+            typer.echo(f"  {job.stage} ({job.percent:.0f} %)")
+            last = job.stage
+        time.sleep(0.2)
+
+
+def _describe(model) -> str:
+    parts = [f"model {model.id} '{model.name}': {model.status}"]
+    if model.ifc_schema:
+        parts.append(f"{model.ifc_schema}, {model.element_count} elements, {model.triple_count} triples")
+    if model.georeference:
+        g = model.georeference
+        parts.append(f"origin {g['latitude_deg']:.6f}, {g['longitude_deg']:.6f} ({g['source']})")
+    if model.message:
+        parts.append(model.message)
+    return "; ".join(parts)
+
+
+def import_path(platform, path: Path, scene_name: str, *, name: str | None = None,
+                georeference: dict | None = None) -> object:
+    """Import a local IFC file into the named scene (created when missing) and parse it now."""
+    from campata.services import models as model_service
+    from campata.services import scenes as scene_service
+    from campata.services.uploads import spool_file
+
+    scene, created = scene_service.ensure_scene(platform, scene_name)
+    typer.echo(f"{'created' if created else 'using'} scene '{scene.name}' ({scene.id})")
+    with open(path, "rb") as f:
+        received = spool_file(f, platform.tmp_dir, platform.settings.max_ifc_upload_bytes, path.name)
+    model, new = model_service.import_file(platform, scene.id, received, name=name, georeference=georeference)
+    if not new and model.status not in ("queued", "parsing"):
+        typer.echo(f"the scene already holds this file (sha256 {model.sha256[:12]}...): {_describe(model)}")
+        return model
+    typer.echo(f"stored {path.name} ({model.size_bytes} bytes, sha256 {model.sha256[:12]}...); parsing")
+    job = _wait_for_job(platform, model.job_id)
+    model = platform.index.get_model(model.id, include_hidden=True)
+    if job.status == "failed":
+        raise _fail(f"parsing {path.name} failed: {job.message}")
+    typer.echo(_describe(model))
+    return model
 
 
 def register(app: typer.Typer) -> None:
-    pass
+    @app.command()
+    def serve(
+        host: Annotated[str | None, typer.Option(help="Address to bind (default: CAMPATA_HOST).")] = None,
+        port: Annotated[int | None, typer.Option(help="Port (default: CAMPATA_PORT).")] = None,
+    ) -> None:
+        """Run the platform (API and job workers) with uvicorn."""
+        import uvicorn
+
+        from campata.auth.dependencies import ensure_first_admin
+        from campata.main import create_app
+
+        settings = Settings()
+        try:
+            check_secrets(settings)
+        except InsecureSettingsError as e:
+            raise _fail(str(e)) from None
+        if settings.mode == "local":
+            token = ensure_first_admin(settings)
+            if token is not None:
+                typer.echo("first start: created user 'admin'. Its API token, shown only this once:")
+                typer.echo(f"  {token}")
+        host = host or settings.host
+        port = port or settings.port
+        typer.echo(f"serving Campata at http://{host}:{port} (graph: {settings.graph}, lake: {settings.lake}, "
+                   f"data: {settings.data_dir})")
+        uvicorn.run(create_app(settings), host=host, port=port, log_level="info")
+
+    @app.command()
+    def demo(
+        if_empty: Annotated[bool, typer.Option("--if-empty", help="Do nothing when the store holds any scene.")] = False,
+        spans: Annotated[int, typer.Option(min=1, max=2000, help="Spans of the generated viaduct.")] = 9,
+    ) -> None:
+        """Generate the demo viaduct (IFC4X3_ADD2, near the Volto Santo viaduct in Naples) and load it
+        into the 'Volto Santo' scene. Running it again changes nothing."""
+        from campata.demo.viaduct import DEMO_SCENE_NAME, write_viaduct
+        from campata.services import scenes as scene_service
+
+        settings = Settings()
+        with _platform(settings) as platform:
+            count = platform.index.scene_count()
+            if if_empty and count:
+                typer.echo(f"the store holds {count} scene(s): demo not loaded")
+                return
+            scene = scene_service.find_scene(platform, DEMO_SCENE_NAME)
+            if scene is not None:
+                loaded = [m for m in platform.index.list_models(scene.id) if m.status != "failed"]
+                if loaded:
+                    typer.echo(f"scene '{DEMO_SCENE_NAME}' already holds {len(loaded)} model(s): nothing to do")
+                    return
+            with tempfile.TemporaryDirectory(dir=platform.tmp_dir) as tmp:
+                path = write_viaduct(Path(tmp) / "volto-santo-viaduct.ifc", spans=spans)
+                typer.echo(f"generated {path.name} ({path.stat().st_size} bytes, {spans} spans)")
+                import_path(platform, path, DEMO_SCENE_NAME, name="Volto Santo viaduct")
+
+    @app.command("import-ifc")
+    def import_ifc(
+        file: Annotated[Path, typer.Argument(help="The IFC file to import.")],
+        scene: Annotated[str, typer.Option("--scene", help="Scene name (created when missing).")],
+        lat: Annotated[float | None, typer.Option(help="Latitude of the model origin, degrees.")] = None,
+        lon: Annotated[float | None, typer.Option(help="Longitude of the model origin, degrees.")] = None,
+        alt: Annotated[float | None, typer.Option(help="Height of the model origin above MSL, m.")] = None,
+        azimuth: Annotated[float | None, typer.Option(help="Azimuth of the model +Y axis, deg from N.")] = None,
+        name: Annotated[str | None, typer.Option(help="Display name (default: file name).")] = None,
+    ) -> None:
+        """Import an IFC file into a scene, optionally with its georeference, and parse it."""
+        from campata.services import models as model_service
+        from campata.services.errors import PlatformError
+
+        if not file.is_file():
+            raise _fail(f"no such file: {file}")
+        try:
+            georef = model_service.explicit_georeference(lat, lon, alt, azimuth)
+        except PlatformError as e:
+            raise _fail(str(e)) from None
+        with _platform(Settings()) as platform:
+            import_path(platform, file, scene, name=name, georeference=georef)
+
+    @app.command("rebuild-index")
+    def rebuild_index_command() -> None:
+        """Rebuild the index (catalogue, extents, element boxes) from the graph and the lake."""
+        from campata.index.rebuild import rebuild_index
+
+        with _platform(Settings()) as platform:
+            report = rebuild_index(platform)
+            typer.echo(f"rebuilt the index: {report.scenes} scene(s), {report.models} model(s), "
+                       f"{report.element_boxes} element boxes")

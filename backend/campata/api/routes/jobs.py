@@ -1,3 +1,57 @@
-from fastapi import APIRouter
+"""Background jobs: their state by polling, or as server-sent events until they finish."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+from collections.abc import AsyncIterator
+
+from fastapi import APIRouter, Request
+from sse_starlette import EventSourceResponse
+
+from campata.api.deps import PlatformDep, ViewerUser
+from campata.services.errors import JobNotFoundError
+from campata.services.schemas import JobPublic
 
 router = APIRouter(prefix="/api/jobs", tags=["jobs"])
+
+POLL_S = 0.25
+
+
+@router.get("/{job_id}")
+def read_job(job_id: str, platform: PlatformDep, user: ViewerUser) -> JobPublic:
+    job = platform.index.get_job(job_id)
+    if job is None:
+        raise JobNotFoundError(job_id)
+    return JobPublic.of(job)
+
+
+@router.get("/{job_id}/events", response_class=EventSourceResponse,
+            responses={200: {"content": {"text/event-stream": {}},
+                             "description": "`progress` events with the JobPublic JSON, then one `done` or `failed`."}})
+async def read_job_events(job_id: str, request: Request, platform: PlatformDep, user: ViewerUser) -> EventSourceResponse:
+    """Server-sent events (HTML Living Standard §9.2): an event ``progress`` each time the stage or
+    percent changes, then ``done`` or ``failed``, each carrying the job as JSON; then the stream ends."""
+    if platform.index.get_job(job_id) is None:
+        raise JobNotFoundError(job_id)
+
+    async def events() -> AsyncIterator[dict]:
+        last = None
+        while True:
+            job = platform.index.get_job(job_id)
+            if job is None:
+                yield {"event": "failed", "data": json.dumps({"id": job_id, "message": "the job was removed"})}
+                return
+            public = JobPublic.of(job)
+            state = (public.status, public.stage, public.percent, public.message)
+            if job.finished:
+                yield {"event": job.status, "id": job.updated_at, "data": public.model_dump_json()}
+                return
+            if state != last:
+                yield {"event": "progress", "id": job.updated_at, "data": public.model_dump_json()}
+                last = state
+            if await request.is_disconnected():
+                return
+            await asyncio.sleep(POLL_S)
+
+    return EventSourceResponse(events(), ping=15)

@@ -1,3 +1,87 @@
-from fastapi import APIRouter
+"""Models: nearby search (the field's "which models are near me?"), read, download the IFC file,
+change name or georeference, delete."""
+
+from __future__ import annotations
+
+from typing import Annotated
+from urllib.parse import quote
+
+from fastapi import APIRouter, Query, Response, status
+from fastapi.responses import StreamingResponse
+
+from campata.api.deps import InspectorUser, PlatformDep, ViewerUser
+from campata.services import models as model_service
+from campata.services.schemas import (
+    JobPublic,
+    ModelPublic,
+    ModelUpdate,
+    NearbyModelPublic,
+    NearbyModelsPublic,
+)
 
 router = APIRouter(prefix="/api/models", tags=["models"])
+
+S_MAX_M = 200.0
+"""The paper's proximity range S_max (Section 4): models within 200 m are shown."""
+
+
+@router.get("/nearby")
+def read_nearby_models(
+    platform: PlatformDep,
+    user: ViewerUser,
+    lat: Annotated[float, Query(ge=-90, le=90, description="Latitude of the point, degrees WGS-84.")],
+    lon: Annotated[float, Query(ge=-180, le=180, description="Longitude of the point, degrees WGS-84.")],
+    radius_m: Annotated[float, Query(gt=0, le=100_000, description="Search radius in metres.")] = S_MAX_M,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 100,
+) -> NearbyModelsPublic:
+    """Models whose WGS-84 extent lies within ``radius_m`` of the point, across all scenes, nearest
+    first, each with the geodesic distance from the point to its extent (0 inside)."""
+    found = model_service.nearby_models(platform, lat, lon, radius_m, limit)
+    return NearbyModelsPublic(data=[NearbyModelPublic.of(n) for n in found], count=len(found), radius_m=radius_m)
+
+
+@router.get("/{model_id}")
+def read_model(model_id: str, platform: PlatformDep, user: ViewerUser) -> ModelPublic:
+    return ModelPublic.of(model_service.get_model(platform, model_id))
+
+
+@router.get("/{model_id}/ifc", response_class=StreamingResponse,
+            responses={200: {"content": {"application/x-step": {}}, "description": "The IFC file as uploaded."}})
+def read_model_ifc(model_id: str, platform: PlatformDep, user: ViewerUser) -> StreamingResponse:
+    """Download the model's IFC file, streamed, under its original file name."""
+    model, stream, size = model_service.open_source(platform, model_id)
+    ascii_name = model.filename.encode("ascii", "replace").decode().replace("?", "_").replace('"', "_")
+    disposition = f"attachment; filename=\"{ascii_name}\"; filename*=UTF-8''{quote(model.filename)}"
+    return StreamingResponse(
+        model_service.iter_stream(stream), media_type=model_service.IFC_MEDIA_TYPE,
+        headers={"Content-Disposition": disposition, "Content-Length": str(size),
+                 "ETag": f'"{model.sha256}"'},
+    )
+
+
+class ModelUpdatedPublic(ModelPublic):
+    job: JobPublic | None = None
+
+
+@router.patch("/{model_id}", responses={202: {"model": ModelUpdatedPublic,
+                                               "description": "A new georeference: re-processing queued."}})
+def update_model(model_id: str, body: ModelUpdate, response: Response, platform: PlatformDep,
+                 user: InspectorUser) -> ModelUpdatedPublic:
+    """Rename the model and/or set its georeference (for a model without one, or to override it).
+    A new georeference re-runs the georeference-dependent work as a job (202)."""
+    georef = None
+    if body.georeference is not None:
+        g = body.georeference
+        georef = model_service.explicit_georeference(g.latitude_deg, g.longitude_deg, g.altitude_m,
+                                                     g.azimuth_deg, g.scale)
+    model, job = model_service.update_model(platform, model_id, name=body.name, georeference=georef)
+    if job is not None:
+        response.status_code = status.HTTP_202_ACCEPTED
+    return ModelUpdatedPublic(**ModelPublic.of(model).model_dump(), job=JobPublic.of(job) if job else None)
+
+
+@router.delete("/{model_id}", status_code=status.HTTP_204_NO_CONTENT)
+def delete_model(model_id: str, platform: PlatformDep, user: InspectorUser) -> Response:
+    """Delete the model: its graph, its files and its index entries go together, or nothing goes."""
+    model_service.delete_model(platform, model_id)
+    return Response(status_code=status.HTTP_204_NO_CONTENT)

@@ -1,3 +1,128 @@
-from fastapi import APIRouter
+"""Scenes: create (manager), list and read (viewer), delete with their models (manager); the
+models of a scene, and uploading an IFC model into it (inspector)."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Request, Response, status
+
+from campata.api.deps import InspectorUser, ManagerUser, PlatformDep, ViewerUser
+from campata.services import models as model_service
+from campata.services import scenes as scene_service
+from campata.services.errors import InvalidGeoreferenceInputError
+from campata.services.schemas import (
+    ModelPublic,
+    ModelsPublic,
+    ModelUploadPublic,
+    SceneCreate,
+    ScenePublic,
+    ScenesPublic,
+)
+from campata.services.uploads import receive_multipart
 
 router = APIRouter(prefix="/api/scenes", tags=["scenes"])
+
+_UPLOAD_FORM = {
+    "requestBody": {
+        "required": True,
+        "content": {
+            "multipart/form-data": {
+                "schema": {
+                    "type": "object",
+                    "required": ["file"],
+                    "properties": {
+                        "file": {"type": "string", "format": "binary", "description": "The IFC-SPF file (.ifc)."},
+                        "name": {"type": "string", "description": "Display name (default: the file name)."},
+                        "lat": {"type": "number", "minimum": -90, "maximum": 90,
+                                "description": "Latitude of the model origin, degrees WGS-84."},
+                        "lon": {"type": "number", "minimum": -180, "maximum": 180,
+                                "description": "Longitude of the model origin, degrees WGS-84."},
+                        "alt": {"type": "number", "description": "Height of the model origin above mean sea level, m."},
+                        "azimuth": {"type": "number",
+                                    "description": "Azimuth of the model's +Y axis, degrees clockwise from true North."},
+                    },
+                }
+            }
+        },
+    }
+}
+
+
+@router.post("", status_code=status.HTTP_201_CREATED)
+def create_scene(body: SceneCreate, platform: PlatformDep, user: ManagerUser) -> ScenePublic:
+    return ScenePublic.of(scene_service.create_scene(platform, body.name, body.description))
+
+
+@router.get("")
+def read_scenes(platform: PlatformDep, user: ViewerUser) -> ScenesPublic:
+    scenes = scene_service.list_scenes(platform)
+    return ScenesPublic(data=[ScenePublic.of(s) for s in scenes], count=len(scenes))
+
+
+@router.get("/{scene_id}")
+def read_scene(scene_id: str, platform: PlatformDep, user: ViewerUser) -> ScenePublic:
+    return ScenePublic.of(scene_service.get_scene(platform, scene_id))
+
+
+@router.delete("/{scene_id}", status_code=status.HTTP_204_NO_CONTENT)
+def delete_scene(scene_id: str, platform: PlatformDep, user: ManagerUser) -> Response:
+    scene_service.delete_scene(platform, scene_id)
+    return Response(status_code=status.HTTP_204_NO_CONTENT)
+
+
+@router.get("/{scene_id}/models")
+def read_scene_models(scene_id: str, platform: PlatformDep, user: ViewerUser) -> ModelsPublic:
+    models = model_service.list_models(platform, scene_id)
+    return ModelsPublic(data=[ModelPublic.of(m) for m in models], count=len(models))
+
+
+def _number(fields: dict[str, str], name: str) -> float | None:
+    raw = fields.get(name)
+    if raw is None or raw.strip() == "":
+        return None
+    try:
+        return float(raw)
+    except ValueError:
+        raise InvalidGeoreferenceInputError(f"form field {name!r} must be a number, got {raw!r}") from None
+
+
+@router.post(
+    "/{scene_id}/models",
+    status_code=status.HTTP_202_ACCEPTED,
+    openapi_extra=_UPLOAD_FORM,
+    responses={200: {"model": ModelUploadPublic, "description": "The scene already holds this file."},
+               413: {"description": "The file is larger than the upload limit."},
+               422: {"description": "Not an IFC file, truncated, unknown schema, or bad georeference."}},
+)
+async def create_model(scene_id: str, request: Request, response: Response, platform: PlatformDep,
+                       user: InspectorUser) -> ModelUploadPublic:
+    """Upload an IFC model (multipart/form-data, part ``file``), optionally with its georeference
+    (``lat``, ``lon``, ``alt``, ``azimuth``). Parsing runs as a job: follow ``job_id`` at
+    ``/api/jobs/{id}`` or ``/api/jobs/{id}/events``. 202 for a new model, 200 when the scene
+    already holds the same file (same SHA-256)."""
+    from starlette.concurrency import run_in_threadpool
+
+    scene_service.get_scene(platform, scene_id)
+    limit = platform.settings.max_ifc_upload_bytes
+    declared = request.headers.get("content-length")
+    if declared is not None and declared.isdigit() and int(declared) > limit + 64 * 1024:
+        from campata.services.errors import UploadTooLargeError
+
+        raise UploadTooLargeError(limit)
+    received = await receive_multipart(request.headers.get("content-type"), request.stream(),
+                                       platform.tmp_dir, limit)
+    try:
+        fields = received.fields
+        georef = model_service.explicit_georeference(
+            _number(fields, "lat"), _number(fields, "lon"), _number(fields, "alt"), _number(fields, "azimuth")
+        )
+    except BaseException:
+        received.discard()
+        raise
+    model, created = await run_in_threadpool(
+        model_service.import_file, platform, scene_id, received, name=fields.get("name") or None,
+        georeference=georef,
+    )
+    if not created:
+        response.status_code = status.HTTP_200_OK
+    response.headers["Location"] = f"/api/models/{model.id}"
+    return ModelUploadPublic(**ModelPublic.of(model).model_dump(), created=created)

@@ -1,0 +1,90 @@
+"""The platform container: settings, graph store, data lake, index, job runner and auth store.
+
+``open_platform(settings)`` opens everything a process needs (the API's lifespan, the CLI commands,
+tests) and registers the job handlers; ``close()`` stops the workers and releases every file and
+connection. The job runner starts unless ``start_jobs=False`` (a process that only reads, or a CLI
+command that runs its jobs in the foreground with ``platform.jobs.run_pending()``).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from campata.config import Settings
+from campata.index import Index, open_index
+from campata.jobs.runner import JobRunner
+from campata.stores.graph.base import GraphStore
+from campata.stores.lake.base import Lake
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class Platform:
+    settings: Settings
+    graph: GraphStore
+    lake: Lake
+    index: Index
+    jobs: JobRunner
+    auth: object | None = None
+    isolate_jobs: bool = True
+    """Run the IFC converter in a child process (the default): the API stays responsive and a
+    converter crash fails its job instead of the server."""
+    _closed: bool = field(default=False, repr=False)
+
+    @property
+    def tmp_dir(self) -> Path:
+        """Scratch space for uploads being received and files being converted."""
+        path = self.settings.data_dir / "tmp"
+        path.mkdir(parents=True, exist_ok=True)
+        return path
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        self.jobs.stop()
+        for name, closer in (("graph", self.graph.close), ("index", self.index.close),
+                             ("auth", getattr(self.auth, "close", None))):
+            if closer is None:
+                continue
+            try:
+                closer()
+            except Exception:
+                log.exception("closing the %s failed", name)
+
+
+def open_platform(settings: Settings, *, start_jobs: bool = True, isolate_jobs: bool = True,
+                  job_workers: int = 1) -> Platform:
+    """Open the stores named by ``settings`` and, unless told otherwise, start the job workers.
+
+    Deletions a previous process left unfinished are completed first (see
+    :func:`campata.services.models.resume_deletions`).
+    """
+    from campata.auth.store import AuthStore
+    from campata.services import models as model_service
+    from campata.stores.graph import open_graph_store
+    from campata.stores.lake import open_lake
+
+    settings.data_dir.mkdir(parents=True, exist_ok=True)
+    index = open_index(settings.index_path)
+    graph = open_graph_store(settings)
+    try:
+        lake = open_lake(settings)
+        auth = AuthStore.open(settings)
+    except BaseException:
+        graph.close()
+        index.close()
+        raise
+    platform = Platform(settings=settings, graph=graph, lake=lake, index=index,
+                        jobs=JobRunner(index, workers=job_workers), auth=auth, isolate_jobs=isolate_jobs)
+    model_service.register_jobs(platform)
+    try:
+        model_service.resume_deletions(platform)
+    except Exception:
+        log.exception("could not finish the interrupted deletions; they will be retried")
+    if start_jobs:
+        platform.jobs.start()
+    return platform

@@ -1,0 +1,179 @@
+"""Request and response schemas of the scenes, models and jobs API (``SceneCreate``, ``ScenePublic``...).
+
+Built from the index records (:mod:`campata.index`); the routes and the CLI share them.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from campata.index import JobRecord, ModelRecord, NearbyModel, SceneRecord
+
+ModelStatus = Literal["queued", "parsing", "ready", "not_georeferenced", "failed", "deleting"]
+JobStatus = Literal["queued", "running", "done", "failed"]
+
+
+class SceneCreate(BaseModel):
+    name: str = Field(min_length=1, max_length=200, description="Unique scene name, e.g. 'Volto Santo'.")
+    description: str = Field(default="", max_length=10_000)
+
+    @field_validator("name")
+    @classmethod
+    def _strip(cls, value: str) -> str:
+        value = value.strip()
+        if not value:
+            raise ValueError("the scene name must not be blank")
+        return value
+
+
+class ScenePublic(BaseModel):
+    id: str
+    name: str
+    description: str
+    created_at: str
+    model_count: int
+
+    @classmethod
+    def of(cls, scene: SceneRecord) -> ScenePublic:
+        return cls(id=scene.id, name=scene.name, description=scene.description,
+                   created_at=scene.created_at, model_count=scene.model_count)
+
+
+class ScenesPublic(BaseModel):
+    data: list[ScenePublic]
+    count: int
+
+
+class GeoreferenceIn(BaseModel):
+    """Explicit georeference of a model (the paper's upload metadata): WGS-84 position of the model
+    origin, height above mean sea level, azimuth of the model's +Y axis clockwise from true North."""
+
+    latitude_deg: float = Field(ge=-90, le=90)
+    longitude_deg: float = Field(ge=-180, le=180)
+    altitude_m: float = Field(default=0.0, ge=-12_000, le=100_000)
+    azimuth_deg: float = Field(default=0.0, ge=-360, le=360)
+    scale: float = Field(default=1.0, gt=0, le=1e6)
+
+    @field_validator("latitude_deg", "longitude_deg", "altitude_m", "azimuth_deg", "scale")
+    @classmethod
+    def _finite(cls, value: float) -> float:
+        if not math.isfinite(value):
+            raise ValueError("must be a finite number")
+        return value
+
+
+class GeoreferencePublic(BaseModel):
+    latitude_deg: float
+    longitude_deg: float
+    altitude_m: float
+    azimuth_deg: float
+    scale: float
+    source: str = Field(description="metadata (given by a person), map_conversion or site_reference")
+    crs: str | None = None
+
+
+class ExtentPublic(BaseModel):
+    """WGS-84 bounding extent of the model's elements; min_lon > max_lon when it crosses ±180°."""
+
+    min_lat: float
+    min_lon: float
+    max_lat: float
+    max_lon: float
+
+
+class ModelPublic(BaseModel):
+    model_config = ConfigDict(protected_namespaces=())
+
+    id: str
+    scene_id: str
+    name: str
+    filename: str
+    sha256: str
+    size_bytes: int
+    status: ModelStatus
+    message: str | None = Field(default=None, description="Why it failed, or what is missing.")
+    ifc_schema: str | None = None
+    element_count: int | None = None
+    triple_count: int | None = None
+    georeference: GeoreferencePublic | None = None
+    extent: ExtentPublic | None = None
+    warnings: list[str] = []
+    job_id: str | None = Field(default=None, description="The latest processing job (GET /api/jobs/{id}).")
+    created_at: str
+    updated_at: str
+
+    @classmethod
+    def of(cls, m: ModelRecord) -> ModelPublic:
+        g = m.georeference
+        return cls(
+            id=m.id, scene_id=m.scene_id, name=m.name, filename=m.filename, sha256=m.sha256,
+            size_bytes=m.size_bytes, status=m.status, message=m.message, ifc_schema=m.ifc_schema,
+            element_count=m.element_count, triple_count=m.triple_count,
+            georeference=GeoreferencePublic(
+                latitude_deg=g["latitude_deg"], longitude_deg=g["longitude_deg"],
+                altitude_m=g.get("altitude_m", 0.0), azimuth_deg=g.get("azimuth_deg", 0.0),
+                scale=g.get("scale", 1.0), source=g.get("source", "metadata"), crs=g.get("crs"),
+            ) if g else None,
+            extent=ExtentPublic(min_lat=m.extent.min_lat, min_lon=m.extent.min_lon,
+                                max_lat=m.extent.max_lat, max_lon=m.extent.max_lon) if m.extent else None,
+            warnings=m.warnings, job_id=m.job_id, created_at=m.created_at, updated_at=m.updated_at,
+        )
+
+
+class ModelsPublic(BaseModel):
+    data: list[ModelPublic]
+    count: int
+
+
+class ModelUpdate(BaseModel):
+    """Fields a PATCH may change. A new georeference re-runs the georeference-dependent work
+    (extent, GeoSPARQL footprints, index) as a job."""
+
+    name: str | None = Field(default=None, min_length=1, max_length=200)
+    georeference: GeoreferenceIn | None = None
+
+
+class NearbyModelPublic(BaseModel):
+    model_config = ConfigDict(protected_namespaces=())
+
+    model: ModelPublic
+    distance_m: float = Field(description="Geodesic distance from the point to the model's extent; 0 inside.")
+
+    @classmethod
+    def of(cls, n: NearbyModel) -> NearbyModelPublic:
+        return cls(model=ModelPublic.of(n.model), distance_m=round(n.distance_m, 3))
+
+
+class NearbyModelsPublic(BaseModel):
+    data: list[NearbyModelPublic]
+    count: int
+    radius_m: float
+
+
+class JobPublic(BaseModel):
+    id: str
+    kind: str
+    model_id: str | None
+    status: JobStatus
+    stage: str
+    percent: float
+    message: str | None
+    created_at: str
+    started_at: str | None
+    finished_at: str | None
+    updated_at: str
+
+    @classmethod
+    def of(cls, job: JobRecord) -> JobPublic:
+        return cls(id=job.id, kind=job.kind, model_id=job.model_id, status=job.status, stage=job.stage,
+                   percent=round(job.percent, 1), message=job.message, created_at=job.created_at,
+                   started_at=job.started_at, finished_at=job.finished_at, updated_at=job.updated_at)
+
+
+class ModelUploadPublic(ModelPublic):
+    """The answer to an upload: the model, and whether this request created it."""
+
+    created: bool = Field(description="False when the scene already held a model with the same SHA-256.")
