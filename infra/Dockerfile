@@ -1,0 +1,44 @@
+# One Dockerfile, three targets:
+#   campata  the platform image: every service (CAMPATA_SERVICES=scenes|parser|images|sparql|ntrip),
+#            the `campata` CLI and the Oxigraph server (the `oxigraph` wheel pinned in backend/),
+#            so the graph server is the version the test suite runs against;
+#   proxy    Caddy serving the built frontend and routing the API to the services over TLS;
+#   frontend the build stage of the browser client (not run on its own).
+# Build context: the repository root (see docker-compose.yml).
+
+# ---- frontend: type-check and build the browser client --------------------------------------------
+FROM node:22-bookworm-slim AS frontend
+WORKDIR /src/frontend
+COPY frontend/package.json frontend/package-lock.json ./
+RUN npm ci --no-audit --no-fund --loglevel=error
+COPY frontend/ ./
+RUN npm run build
+
+# ---- campata: the platform services ---------------------------------------------------------------
+FROM python:3.11-slim AS campata
+ENV PYTHONDONTWRITEBYTECODE=1 \
+    PYTHONUNBUFFERED=1 \
+    PIP_NO_CACHE_DIR=1 \
+    PIP_DISABLE_PIP_VERSION_CHECK=1
+# libgomp1: OpenMP runtime of ifcopenshell's geometry kernels.
+RUN apt-get update \
+ && apt-get install -y --no-install-recommends libgomp1 \
+ && rm -rf /var/lib/apt/lists/*
+WORKDIR /opt/campata
+COPY backend/ ./backend/
+COPY infra/minio/ ./infra/minio/
+RUN pip install ./backend \
+ && useradd --system --uid 10001 --home-dir /var/lib/campata --create-home campata \
+ && mkdir -p /data \
+ && chown campata:campata /data
+USER campata
+ENV CAMPATA_DATA_DIR=/var/lib/campata \
+    CAMPATA_HOST=0.0.0.0 \
+    CAMPATA_PORT=8000
+EXPOSE 8000
+CMD ["campata", "serve"]
+
+# ---- proxy: TLS termination, static client, routing ----------------------------------------------
+FROM caddy:2.10-alpine AS proxy
+COPY infra/caddy/Caddyfile /etc/caddy/Caddyfile
+COPY --from=frontend /src/frontend/dist /srv
