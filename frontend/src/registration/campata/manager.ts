@@ -1,0 +1,689 @@
+/**
+ * The `campata` estimator (the default): a robust, weighted 4-DoF alignment of the latency-matched
+ * VIO track to the RTK fixes in exact WGS-84/ENU geometry, re-solved at every accepted fix over a
+ * window bounded by distance walked, with online latency estimation, a VIO-only mode under outage,
+ * blended corrections and bridged reference-space resets.
+ *
+ * Data flow per fix: gates (numbers, accuracy) -> ENU position (src/geo, exact) -> residual against
+ * the VIO-predicted track (catches receivers that report a small hAcc while off by metres) ->
+ * window -> iteratively reweighted solve (Cauchy loss on residuals normalised by hAcc/vAcc and by the
+ * VIO drift accumulated since each fix) -> target transform. Per XR frame: the displayed transform
+ * moves towards the target at a bounded rate (no visible hologram jump), and the pose is read out.
+ *
+ * Uncertainties: heading sigma from the Fisher information of the yaw given the weighted spread of the
+ * window (inflated for time-correlated GNSS errors); position sigma from the translation information
+ * and the heading lever arm; both grow with distance walked when no fix is usable.
+ */
+import type { FixRecord, ResetRecord, XrRecord } from '../../session/types.ts';
+import type { FeedResult, RegistrationEstimator, RegistrationMode, RegistrationOutput, Indicator } from '../types.ts';
+import { ACCEPTED, rejected } from '../types.ts';
+import { DEG, viewerYawInXr_rad, wrapPi, qRotate, qConj } from '../math.ts';
+import { VioTrack } from '../track.ts';
+import { EnuFrame } from '../../geo/wgs84.ts';
+import { UndulationTracker, gateFixNumbers, gateXr, makeTransform, notYet, registeredOutput, viewerToEnu } from '../common.ts';
+import { allocAlignmentInput, solveAlignment, type Alignment, type AlignmentInput } from './align.ts';
+
+export interface CampataOptions {
+  /** Fixes with a larger hAcc are not used (1-sigma, metres). Default 0.1. */
+  maxHacc_m: number;
+  /** vAcc assumed when a fix gives none: this times hAcc. Default 1.7. */
+  vaccOverHacc: number;
+  /** Latency before it is estimated, seconds. Default 0.18 (the paper's measurement). */
+  initialLatency_s: number;
+  /** Latency search range upper bound, seconds (lower bound 0). Default 1. */
+  maxLatency_s: number;
+  /** Latency search step, seconds. Default 0.02. */
+  latencyStep_s: number;
+  /** Re-estimate the latency every this many accepted fixes. Default 5. */
+  latencyEvery: number;
+  /** Window bound by distance walked since a fix, metres. Default 60. */
+  windowDistance_m: number;
+  /** Window bound by count. Default 300. */
+  windowMaxFixes: number;
+  /** Window bound by age, seconds. Default 600. */
+  windowMaxAge_s: number;
+  /** VIO position drift, 1-sigma fraction of distance walked (the paper's 0.8 %). Default 0.008. */
+  driftFraction: number;
+  /** Fraction of that drift that is relative between nearby fixes (weights window points). Default 0.5. */
+  windowDriftFraction: number;
+  /** VIO yaw random walk, degrees per sqrt(metre walked). Default 0.05. */
+  yawRandomWalk_deg_per_sqrt_m: number;
+  /** Correlation time of GNSS errors, seconds (inflates sigmas: fixes within it are not independent). Default 20. */
+  gnssCorrelation_s: number;
+  /** Residual gate against the predicted track, in sigmas. Default 5. */
+  outlierGate: number;
+  /** Residual floor of the gate, metres (VIO frame noise, antenna offset). Default 0.05. */
+  outlierFloor_m: number;
+  /** Cauchy loss scale, in sigmas. Default 3. */
+  cauchyScale: number;
+  /** Consistent held-back fixes needed to re-anchor (after an outage, or when the track disagrees). Default 4. */
+  reanchorFixes: number;
+  /** No usable fix for this long: VIO-only mode, seconds. Default 2.5. */
+  outageTimeout_s: number;
+  /** Heading sigma at which the first registration is declared, degrees. Default 0.6. */
+  registerHeadingSigma_deg: number;
+  /** Horizontal spread of the window needed to register, metres. Default 2.5. */
+  minBaseline_m: number;
+  /** Fixes needed to register. Default 5. */
+  minFixes: number;
+  /** Green when heading sigma is at most this, degrees. Default 0.3. */
+  greenHeadingSigma_deg: number;
+  /** Green when position sigma is at most this, metres. Default 0.05. */
+  greenPosSigma_m: number;
+  /** Red (though registered) when position sigma exceeds this, metres. Default 1. */
+  redPosSigma_m: number;
+  /** Time constant of the blend towards a new estimate, seconds. Default 0.4. */
+  blendTime_s: number;
+  /** Largest move of a hologram 10 m ahead per XR frame caused by a correction, metres. Default 0.003. */
+  maxStepPerFrame_m: number;
+  /** Lever arm for the step bound, metres. Default 10. */
+  blendLever_m: number;
+  /** An XR jump larger than this between consecutive frames is a tracking reset, metres. Default 0.75. */
+  resetJump_m: number;
+  /** An XR yaw jump larger than this between consecutive frames (< 0.1 s apart) is a reset, degrees. Default 45. */
+  resetYaw_deg: number;
+  /** Re-origin the ENU frame when the device is farther than this from it, metres. Default 1000. */
+  reoriginDistance_m: number;
+}
+
+export const CAMPATA_DEFAULTS: Readonly<CampataOptions> = Object.freeze({
+  maxHacc_m: 0.1,
+  vaccOverHacc: 1.7,
+  initialLatency_s: 0.18,
+  maxLatency_s: 1,
+  latencyStep_s: 0.02,
+  latencyEvery: 5,
+  windowDistance_m: 60,
+  windowMaxFixes: 300,
+  windowMaxAge_s: 600,
+  driftFraction: 0.008,
+  windowDriftFraction: 0.5,
+  yawRandomWalk_deg_per_sqrt_m: 0.05,
+  gnssCorrelation_s: 20,
+  outlierGate: 5,
+  outlierFloor_m: 0.05,
+  cauchyScale: 3,
+  reanchorFixes: 4,
+  outageTimeout_s: 2.5,
+  registerHeadingSigma_deg: 0.6,
+  minBaseline_m: 2.5,
+  minFixes: 5,
+  greenHeadingSigma_deg: 0.3,
+  greenPosSigma_m: 0.05,
+  redPosSigma_m: 1,
+  blendTime_s: 0.4,
+  maxStepPerFrame_m: 0.003,
+  blendLever_m: 10,
+  resetJump_m: 0.75,
+  resetYaw_deg: 45,
+  reoriginDistance_m: 1000,
+});
+
+type FixState = 'accepted' | 'pending' | 'outlier';
+
+interface WindowFix {
+  tArrival: number;
+  /** GNSS epoch in seconds (from gnss_time), or NaN. */
+  gnss_s: number;
+  lat: number;
+  lon: number;
+  hEll: number;
+  enu: number[];
+  hacc: number;
+  vacc: number;
+  state: FixState;
+  robust: number;
+  /** Variance added by bridged resets since this fix, m^2. */
+  bridgeVar: number;
+  /** Level-frame VIO position at the epoch for the current latency (NaN when not in the track). */
+  a: number[];
+  /** Distance walked at the epoch, metres. */
+  s: number;
+}
+
+interface Transform4 {
+  yaw: number;
+  tx: number;
+  ty: number;
+  tz: number;
+}
+
+function levelOfXr(x: number, y: number, z: number, out: number[]): number[] {
+  out[0] = x;
+  out[1] = -z;
+  out[2] = y;
+  return out;
+}
+
+export class CampataRegistration implements RegistrationEstimator {
+  readonly name = 'campata' as const;
+  readonly options: Readonly<CampataOptions>;
+  private track = new VioTrack();
+  private undulation: UndulationTracker;
+  private frame: EnuFrame | null = null;
+  private window: WindowFix[] = [];
+  private input: AlignmentInput;
+  private lastXr: XrRecord | null = null;
+  private lastXrT = -Infinity;
+  private lastFixT = -Infinity;
+  private latency_s: number;
+  private minClockOffset_s = Infinity;
+  private acceptedSinceLatency = 0;
+  private solution: Alignment | null = null;
+  private target: Transform4 | null = null;
+  private shown: Transform4 | null = null;
+  private registered = false;
+  private _mode: RegistrationMode = 'uninitialized';
+  private lastAcceptedT = -Infinity;
+  private lastAcceptedS = 0;
+  private sigmaHeadingAtFix_rad = Math.PI;
+  private sigmaPosAtFix_m = Infinity;
+  private sigmaAltAtFix_m = Infinity;
+  private pendingResetBridge: { transform?: ResetRecord['transform'] } | null = null;
+  private reason = 'waiting for XR tracking';
+  private readonly s4 = [0, 0, 0, 0];
+  private readonly l3 = [0, 0, 0];
+
+  constructor(options: Partial<CampataOptions> = {}, geoidUndulation_m: number | null = null) {
+    this.options = { ...CAMPATA_DEFAULTS, ...options };
+    this.undulation = new UndulationTracker(geoidUndulation_m);
+    this.latency_s = this.options.initialLatency_s;
+    this.input = allocAlignmentInput(this.options.windowMaxFixes + 8);
+  }
+
+  get mode(): RegistrationMode {
+    return this._mode;
+  }
+
+  /** The latency currently used to match fixes to VIO, seconds. */
+  get latency(): number {
+    return this.latency_s;
+  }
+
+  // ---------------------------------------------------------------- XR
+
+  feedXr(r: XrRecord): FeedResult {
+    const g = gateXr(r, this.lastXrT);
+    if (g) return g;
+    const prev = this.lastXr;
+    if (this.pendingResetBridge && prev) {
+      this.bridge(prev, r, this.pendingResetBridge.transform);
+      this.pendingResetBridge = null;
+    } else if (prev && r.t - prev.t < 0.1) {
+      // A discontinuity with no reset record: the runtime re-localised without telling.
+      const jump = Math.hypot(r.position.x - prev.position.x, r.position.y - prev.position.y, r.position.z - prev.position.z);
+      const dyaw = Math.abs(wrapPi(viewerYawInXr_rad(r.orientation) - viewerYawInXr_rad(prev.orientation)));
+      if (jump > this.options.resetJump_m || dyaw > this.options.resetYaw_deg * DEG) this.bridge(prev, r, undefined);
+    }
+    this.lastXrT = r.t;
+    this.lastXr = r;
+    this.track.push(r.t, r.position.x, r.position.y, r.position.z);
+    this.updateMode(r.t);
+    this.blend(r);
+    return ACCEPTED;
+  }
+
+  feedReset(r: ResetRecord): FeedResult {
+    if (!Number.isFinite(r.t)) return rejected('invalid', 'non-finite reset time');
+    // Bridge on the first pose of the new space: the viewer did not move between the two frames.
+    this.pendingResetBridge = r.transform ? { transform: r.transform } : {};
+    return ACCEPTED;
+  }
+
+  /**
+   * Re-express everything kept in the old XR frame in the new one, p_new = Ry(φ) p_old + d, so the
+   * alignment survives the reset: from the reset's transform when the runtime gives it, else from
+   * the last old pose and the first new pose of the (unmoved) viewer.
+   */
+  private bridge(prevOld: XrRecord, firstNew: XrRecord, transform: ResetRecord['transform'] | undefined): void {
+    let phi: number;
+    let dx: number, dy: number, dz: number;
+    if (transform) {
+      // transform = pose of the new origin in the old space: p_old = R_T p_new + t_T.
+      const qInv = qConj(transform.orientation);
+      phi = viewerYawInXr_rad(qInv);
+      const t = qRotate(qInv, [transform.position.x, transform.position.y, transform.position.z]);
+      dx = -t[0]!;
+      dy = -t[1]!;
+      dz = -t[2]!;
+    } else {
+      phi = wrapPi(viewerYawInXr_rad(firstNew.orientation) - viewerYawInXr_rad(prevOld.orientation));
+      const c = Math.cos(phi), s = Math.sin(phi);
+      const ox = prevOld.position.x, oz = prevOld.position.z;
+      dx = firstNew.position.x - (c * ox + s * oz);
+      dy = firstNew.position.y - prevOld.position.y;
+      dz = firstNew.position.z - (-s * ox + c * oz);
+    }
+    this.track.applyRigid(phi, dx, dy, dz);
+    // Transforms: E = Rz(θ) A p_old + t with p_old = Ry(−φ)(p_new − d) gives θ' = θ − φ, t' = t − Rz(θ') A d.
+    const fixT = (tr: Transform4 | null): Transform4 | null => {
+      if (!tr) return null;
+      const yaw = tr.yaw - phi;
+      const c = Math.cos(yaw), s = Math.sin(yaw);
+      // A d = (dx, −dz, dy)
+      const lx = dx, ly = -dz, lz = dy;
+      return { yaw, tx: tr.tx - (c * lx - s * ly), ty: tr.ty - (s * lx + c * ly), tz: tr.tz - lz };
+    };
+    this.target = fixT(this.target);
+    this.shown = fixT(this.shown);
+    if (this.solution && this.target) {
+      this.solution = { ...this.solution, yaw_rad: this.target.yaw, tx: this.target.tx, ty: this.target.ty, tz: this.target.tz };
+    }
+    // A bridge is good to about a centimetre and a fraction of a degree: old fixes count for less.
+    for (const f of this.window) {
+      const lever = Math.hypot(f.a[0]! - (this.lastXr ? this.lastXr.position.x : 0), f.a[1]! + (this.lastXr ? this.lastXr.position.z : 0));
+      f.bridgeVar += 0.01 * 0.01 + (Number.isFinite(lever) ? (lever * 0.2 * DEG) ** 2 : 0);
+    }
+    this.refreshVio();
+  }
+
+  // ---------------------------------------------------------------- fixes
+
+  feedFix(r: FixRecord): FeedResult {
+    const o = this.options;
+    const g = gateFixNumbers(r, this.lastFixT);
+    if (g) return g;
+    this.lastFixT = r.t;
+    this.undulation.update(r);
+    const hacc = r.hacc as number;
+    if (hacc > o.maxHacc_m) return rejected('too-inaccurate', `hAcc ${hacc.toFixed(3)} m > ${o.maxHacc_m} m`);
+    let hEll: number;
+    if (r.alt_ellipsoid !== null && r.alt_ellipsoid !== undefined) hEll = r.alt_ellipsoid;
+    else if (r.alt !== null) hEll = r.alt + this.undulation.undulation_m;
+    else return rejected('invalid', 'fix without altitude');
+    if (this.track.length === 0) return rejected('no-vio', 'no XR pose yet');
+
+    let gnss_s = Number.NaN;
+    if (typeof r.gnss_time === 'string') {
+      const ms = Date.parse(r.gnss_time);
+      if (Number.isFinite(ms)) {
+        gnss_s = ms / 1000;
+        const off = r.t - gnss_s;
+        if (off < this.minClockOffset_s) this.minClockOffset_s = off;
+      }
+    }
+    if (!this.frame) this.frame = new EnuFrame(r.lat, r.lon, hEll);
+    const enu = this.frame.fromGeodetic(r.lat, r.lon, hEll);
+    const vacc = r.vacc !== null && r.vacc !== undefined && r.vacc > 0 ? r.vacc : hacc * o.vaccOverHacc;
+    const f: WindowFix = {
+      tArrival: r.t,
+      gnss_s,
+      lat: r.lat,
+      lon: r.lon,
+      hEll,
+      enu,
+      hacc: Math.max(hacc, 0.005),
+      vacc: Math.max(vacc, 0.008),
+      state: 'accepted',
+      robust: 1,
+      bridgeVar: 0,
+      a: [Number.NaN, Number.NaN, Number.NaN],
+      s: 0,
+    };
+    if (!this.vioAt(f)) return rejected('stale', 'no VIO pose at the fix epoch');
+
+    // Residual against the VIO-predicted track.
+    let verdict: FeedResult = ACCEPTED;
+    const sol = this.target;
+    if (sol && this.registered) {
+      const c = Math.cos(sol.yaw), s = Math.sin(sol.yaw);
+      const px = c * f.a[0]! - s * f.a[1]! + sol.tx;
+      const py = s * f.a[0]! + c * f.a[1]! + sol.ty;
+      const res = Math.hypot(f.enu[0]! - px, f.enu[1]! - py);
+      const sPred = this.predictedSigmaPos(f.s);
+      const gate = o.outlierGate * Math.hypot(f.hacc, sPred, o.outlierFloor_m);
+      const afterOutage = sPred > 0.1;
+      if (res > gate || afterOutage) {
+        f.state = 'pending';
+        verdict = rejected(res > gate ? 'residual-outlier' : 'pending', `residual ${res.toFixed(3)} m against the VIO-predicted track (gate ${gate.toFixed(3)} m)`);
+      }
+    }
+    this.window.push(f);
+    this.trimWindow();
+    if (f.state === 'pending' && this.tryReanchor()) verdict = ACCEPTED;
+    if (f.state === 'accepted') {
+      this.onAccepted(f);
+    }
+    return verdict;
+  }
+
+  /** Fill f.a / f.s from the track at the fix epoch for the current latency. */
+  private vioAt(f: WindowFix): boolean {
+    const tBase = Number.isFinite(f.gnss_s) && Number.isFinite(this.minClockOffset_s) ? Math.min(f.tArrival, f.gnss_s + this.minClockOffset_s) : f.tArrival;
+    const s = this.s4;
+    if (!this.track.at(tBase - this.latency_s, s)) {
+      f.a[0] = f.a[1] = f.a[2] = Number.NaN;
+      return false;
+    }
+    levelOfXr(s[0]!, s[1]!, s[2]!, f.a);
+    f.s = s[3]!;
+    return true;
+  }
+
+  private refreshVio(): void {
+    for (const f of this.window) this.vioAt(f);
+  }
+
+  private trimWindow(): void {
+    const o = this.options;
+    const last = this.window[this.window.length - 1]!;
+    let drop = 0;
+    while (
+      drop < this.window.length - 1 &&
+      (this.window.length - drop > o.windowMaxFixes ||
+        last.tArrival - this.window[drop]!.tArrival > o.windowMaxAge_s ||
+        last.s - this.window[drop]!.s > o.windowDistance_m)
+    ) drop++;
+    if (drop) this.window.splice(0, drop);
+    this.track.trimBefore(this.window[0]!.tArrival - o.maxLatency_s - 2);
+  }
+
+  /**
+   * Held-back fixes that agree with each other (their implied translations within a few sigmas) and
+   * outnumber `reanchorFixes` win: the track, not the receiver, was wrong (after an outage the VIO
+   * drifted; or an earlier lie had been taken). Accepted fixes older than them stop counting.
+   */
+  private tryReanchor(): boolean {
+    const o = this.options;
+    const sol = this.target;
+    if (!sol) return false;
+    const pend: WindowFix[] = [];
+    for (let i = this.window.length - 1; i >= 0; i--) {
+      const f = this.window[i]!;
+      if (f.state !== 'pending') break;
+      pend.push(f);
+    }
+    if (pend.length < o.reanchorFixes) return false;
+    const c = Math.cos(sol.yaw), s = Math.sin(sol.yaw);
+    const tx: number[] = [], ty: number[] = [];
+    for (const f of pend) {
+      tx.push(f.enu[0]! - (c * f.a[0]! - s * f.a[1]!));
+      ty.push(f.enu[1]! - (s * f.a[0]! + c * f.a[1]!));
+    }
+    const mx = median(tx), my = median(ty);
+    // Consistent with each other up to the fixes' accuracy plus the heading lever over their span.
+    for (let i = 0; i < pend.length; i++) {
+      const f = pend[i]!;
+      const tol = 3 * Math.hypot(f.hacc, o.outlierFloor_m) + this.sigmaHeadingAtFix_rad * Math.hypot(f.a[0]! - pend[0]!.a[0]!, f.a[1]! - pend[0]!.a[1]!);
+      if (Math.hypot(tx[i]! - mx, ty[i]! - my) > tol) return false;
+    }
+    const firstPending = pend[pend.length - 1]!;
+    // The older accepted fixes disagree with these by more than their drift explains: stop using them for translation.
+    const shift = Math.hypot(mx - sol.tx, my - sol.ty);
+    for (const f of this.window) {
+      if (f === firstPending) break;
+      if (f.state === 'accepted') f.bridgeVar += shift * shift;
+      else f.state = 'outlier';
+    }
+    for (const f of pend) f.state = 'accepted';
+    this.onAccepted(pend[0]!);
+    return true;
+  }
+
+  private onAccepted(f: WindowFix): void {
+    if (this._mode === 'uninitialized') this._mode = 'aligning';
+    this.lastAcceptedT = f.tArrival;
+    this.lastAcceptedS = f.s;
+    this.acceptedSinceLatency++;
+    if (this.acceptedSinceLatency >= this.options.latencyEvery) {
+      this.acceptedSinceLatency = 0;
+      this.estimateLatency();
+    }
+    this.solve(true);
+    this.updateMode(this.lastXrT);
+  }
+
+  // ---------------------------------------------------------------- solve
+
+  /** Build the solver input from accepted window fixes with the current robust weights. */
+  private fillInput(): number {
+    const o = this.options;
+    const inp = this.input;
+    const last = this.window[this.window.length - 1]!;
+    let n = 0;
+    for (const f of this.window) {
+      if (f.state !== 'accepted' || !Number.isFinite(f.a[0]!)) continue;
+      const drift = o.driftFraction * o.windowDriftFraction * Math.max(0, last.s - f.s);
+      const varH = (f.hacc * f.hacc) / 2 + drift * drift + f.bridgeVar;
+      const varV = f.vacc * f.vacc + drift * drift + f.bridgeVar;
+      inp.ax[n] = f.a[0]!;
+      inp.ay[n] = f.a[1]!;
+      inp.az[n] = f.a[2]!;
+      inp.gx[n] = f.enu[0]!;
+      inp.gy[n] = f.enu[1]!;
+      inp.gz[n] = f.enu[2]!;
+      inp.wh[n] = f.robust / varH;
+      inp.wv[n] = f.robust / varV;
+      n++;
+    }
+    inp.n = n;
+    return n;
+  }
+
+  /** Iteratively reweighted solve (Cauchy loss); updates the target transform and sigmas. */
+  private solve(robust: boolean): void {
+    const o = this.options;
+    for (const f of this.window) if (f.state === 'accepted') f.robust = 1;
+    let sol: Alignment | null = null;
+    const iters = robust ? 4 : 1;
+    for (let it = 0; it < iters; it++) {
+      if (this.fillInput() === 0) return;
+      sol = solveAlignment(this.input);
+      if (!sol) return;
+      if (it === iters - 1) break;
+      const c = Math.cos(sol.yaw_rad), s = Math.sin(sol.yaw_rad);
+      const last = this.window[this.window.length - 1]!;
+      for (const f of this.window) {
+        if (f.state !== 'accepted' || !Number.isFinite(f.a[0]!)) continue;
+        const rx = f.enu[0]! - (c * f.a[0]! - s * f.a[1]! + sol.tx);
+        const ry = f.enu[1]! - (s * f.a[0]! + c * f.a[1]! + sol.ty);
+        const drift = o.driftFraction * o.windowDriftFraction * Math.max(0, last.s - f.s);
+        const sig = Math.sqrt(f.hacc * f.hacc + 2 * drift * drift + 2 * f.bridgeVar);
+        const u = Math.hypot(rx, ry) / sig / o.cauchyScale;
+        f.robust = 1 / (1 + u * u);
+      }
+    }
+    if (!sol) return;
+    this.solution = sol;
+    this.target = { yaw: sol.yaw_rad, tx: sol.tx, ty: sol.ty, tz: sol.tz };
+    // Time-correlated GNSS errors: the window holds about span/τ independent samples.
+    const acc = this.window.filter((f) => f.state === 'accepted');
+    const span = acc.length > 1 ? acc[acc.length - 1]!.tArrival - acc[0]!.tArrival : 0;
+    const nEff = Math.max(1, Math.min(acc.length, 1 + span / o.gnssCorrelation_s));
+    const inflate = Math.sqrt(acc.length / nEff);
+    this.sigmaHeadingAtFix_rad = sol.infoYaw > 0 ? Math.min(Math.PI, inflate / Math.sqrt(sol.infoYaw)) : Math.PI;
+    // Translation sigma at the newest fix: information on the translation plus the heading lever from the centroid.
+    const last = this.window[this.window.length - 1]!;
+    const lever = Number.isFinite(last.a[0]!) ? Math.hypot(last.a[0]! - sol.cax, last.a[1]! - sol.cay) : 0;
+    const perAxis = inflate / Math.sqrt(sol.sumWh);
+    this.sigmaPosAtFix_m = Math.hypot(Math.SQRT2 * perAxis, this.sigmaHeadingAtFix_rad * lever);
+    this.sigmaAltAtFix_m = sol.sumWv > 0 ? inflate / Math.sqrt(sol.sumWv) : Infinity;
+    if (!this.registered) {
+      const spread = this.windowSpread();
+      if (
+        acc.length >= o.minFixes &&
+        spread >= o.minBaseline_m &&
+        this.sigmaHeadingAtFix_rad <= o.registerHeadingSigma_deg * DEG
+      ) {
+        this.registered = true;
+        this.shown = { ...this.target };
+      } else {
+        this.reason = spread < o.minBaseline_m ? `aligning: walk ${(o.minBaseline_m - spread).toFixed(1)} m more` : `aligning: heading sigma ${(this.sigmaHeadingAtFix_rad / DEG).toFixed(2)} deg`;
+      }
+    }
+  }
+
+  /** Largest horizontal distance of an accepted window point from their centroid, metres. */
+  private windowSpread(): number {
+    const sol = this.solution;
+    if (!sol) return 0;
+    let m = 0;
+    for (const f of this.window) {
+      if (f.state !== 'accepted' || !Number.isFinite(f.a[0]!)) continue;
+      m = Math.max(m, Math.hypot(f.a[0]! - sol.cax, f.a[1]! - sol.cay));
+    }
+    return 2 * m;
+  }
+
+  /**
+   * Online latency: the lag in [0, maxLatency] that minimises the weighted residual of the
+   * alignment, adopted when it lowers the chi-square by more than 4 (two sigmas of one parameter)
+   * after allowing for correlated errors.
+   */
+  private estimateLatency(): void {
+    const o = this.options;
+    const nAcc = this.window.reduce((k, f) => k + (f.state === 'accepted' ? 1 : 0), 0);
+    if (nAcc < 8) return;
+    const current = this.latency_s;
+    const costAt = (lag: number): number => {
+      this.latency_s = lag;
+      this.refreshVio();
+      if (this.fillInput() < 3) return Infinity;
+      const s = solveAlignment(this.input);
+      return s ? s.chi2 : Infinity;
+    };
+    const c0 = costAt(current);
+    let best = current;
+    let bestC = c0;
+    const steps = Math.round(o.maxLatency_s / o.latencyStep_s);
+    const costs: number[] = [];
+    for (let k = 0; k <= steps; k++) {
+      const lag = k * o.latencyStep_s;
+      const c = costAt(lag);
+      costs.push(c);
+      if (c < bestC) {
+        bestC = c;
+        best = lag;
+      }
+    }
+    // Parabolic refinement around the grid minimum.
+    const kb = Math.round(best / o.latencyStep_s);
+    if (kb > 0 && kb < steps && Math.abs(best - kb * o.latencyStep_s) < 1e-9) {
+      const cm = costs[kb - 1]!, c1 = costs[kb]!, cp = costs[kb + 1]!;
+      const den = cm - 2 * c1 + cp;
+      if (den > 0) best = (kb + (0.5 * (cm - cp)) / den) * o.latencyStep_s;
+    }
+    const acc = this.window.filter((f) => f.state === 'accepted');
+    const span = acc.length > 1 ? acc[acc.length - 1]!.tArrival - acc[0]!.tArrival : 0;
+    const nEff = Math.max(1, Math.min(acc.length, 1 + span / o.gnssCorrelation_s));
+    const improvement = ((c0 - bestC) * nEff) / acc.length;
+    this.latency_s = improvement > 4 ? Math.min(o.maxLatency_s, Math.max(0, best)) : current;
+    this.refreshVio();
+  }
+
+  // ---------------------------------------------------------------- per frame
+
+  /** Position sigma predicted at walked distance s (since the last accepted fix), metres. */
+  private predictedSigmaPos(s_m: number): number {
+    const o = this.options;
+    const ds = Math.max(0, s_m - this.lastAcceptedS);
+    return Math.hypot(this.sigmaPosAtFix_m, o.driftFraction * ds);
+  }
+
+  private predictedSigmaHeading(s_m: number): number {
+    const o = this.options;
+    const ds = Math.max(0, s_m - this.lastAcceptedS);
+    const rw = o.yawRandomWalk_deg_per_sqrt_m * DEG;
+    return Math.sqrt(this.sigmaHeadingAtFix_rad * this.sigmaHeadingAtFix_rad + rw * rw * ds);
+  }
+
+  private updateMode(t: number): void {
+    if (!this.registered) return;
+    this._mode = t - this.lastAcceptedT > this.options.outageTimeout_s ? 'vio-only' : 'rtk';
+  }
+
+  /** Move the displayed transform towards the target, bounded per frame at the lever arm. */
+  private blend(r: XrRecord): void {
+    const tg = this.target;
+    const sh = this.shown;
+    if (!tg || !sh || !this.registered) return;
+    const o = this.options;
+    const dt = Math.max(0, Math.min(0.2, r.t - (this.prevBlendT ?? r.t)));
+    this.prevBlendT = r.t;
+    const alpha = dt > 0 ? 1 - Math.exp(-dt / o.blendTime_s) : 0;
+    const p = levelOfXr(r.position.x, r.position.y, r.position.z, this.l3);
+    // Device position under both transforms.
+    const ct = Math.cos(tg.yaw), st = Math.sin(tg.yaw);
+    const cs = Math.cos(sh.yaw), ss = Math.sin(sh.yaw);
+    const ex = ct * p[0]! - st * p[1]! + tg.tx - (cs * p[0]! - ss * p[1]! + sh.tx);
+    const ey = st * p[0]! + ct * p[1]! + tg.ty - (ss * p[0]! + cs * p[1]! + sh.ty);
+    const ez = tg.tz - sh.tz;
+    const dyaw = wrapPi(tg.yaw - sh.yaw);
+    let mx = alpha * ex, my = alpha * ey, mz = alpha * ez, my_aw = alpha * dyaw;
+    // Budget: half for the rotation at the lever arm, half for the translation.
+    const budget = o.maxStepPerFrame_m;
+    const rotStep = Math.abs(my_aw) * o.blendLever_m;
+    if (rotStep > budget / 2) my_aw *= budget / 2 / rotStep;
+    const posStep = Math.hypot(mx, my, mz);
+    if (posStep > budget / 2) {
+      const k = budget / 2 / posStep;
+      mx *= k;
+      my *= k;
+      mz *= k;
+    }
+    // New displayed transform keeps the device's displayed position moved by (mx, my, mz).
+    const devX = cs * p[0]! - ss * p[1]! + sh.tx + mx;
+    const devY = ss * p[0]! + cs * p[1]! + sh.ty + my;
+    const yaw = sh.yaw + my_aw;
+    const c = Math.cos(yaw), s = Math.sin(yaw);
+    sh.yaw = yaw;
+    sh.tx = devX - (c * p[0]! - s * p[1]!);
+    sh.ty = devY - (s * p[0]! + c * p[1]!);
+    sh.tz += mz;
+  }
+  private prevBlendT: number | null = null;
+
+  output(): RegistrationOutput {
+    const xr = this.lastXr;
+    const lat = this.latency_s;
+    if (!xr) return notYet(Number.isFinite(this.lastXrT) ? this.lastXrT : 0, this._mode, 'waiting for XR tracking', lat);
+    if (!this.registered || !this.shown || !this.frame) {
+      const why = this.window.length === 0 ? 'waiting for RTK fixes' : this.reason;
+      return notYet(xr.t, this._mode, why, lat);
+    }
+    const o = this.options;
+    const sh = this.shown;
+    const p = levelOfXr(xr.position.x, xr.position.y, xr.position.z, this.l3);
+    const c = Math.cos(sh.yaw), s = Math.sin(sh.yaw);
+    const e = c * p[0]! - s * p[1]! + sh.tx;
+    const n = s * p[0]! + c * p[1]! + sh.ty;
+    const u = p[2]! + sh.tz;
+    const geo = this.frame.toGeodetic(e, n, u);
+    const N = this.undulation.undulation_m;
+    const yaw_deg = sh.yaw / DEG;
+    const org = this.frame.origin;
+    const transform = makeTransform({ lat: org.lat_deg, lon: org.lon_deg, alt: org.h_ellipsoid_m - N, alt_ellipsoid: org.h_ellipsoid_m }, yaw_deg, [sh.tx, sh.ty, sh.tz]);
+    const pose = { lat: geo.lat_deg, lon: geo.lon_deg, alt: geo.h_ellipsoid_m - N, q_viewerToEnu: viewerToEnu(yaw_deg, xr.orientation) };
+    const sNow = this.track.distance_m;
+    const sigPos = this.predictedSigmaPos(sNow);
+    const sigHead = this.predictedSigmaHeading(sNow) / DEG;
+    const ds = Math.max(0, sNow - this.lastAcceptedS);
+    const sigAlt = Math.hypot(this.sigmaAltAtFix_m, o.driftFraction * ds);
+    let indicator: Indicator;
+    let reason: string;
+    if (sigPos > o.redPosSigma_m) {
+      indicator = 'red';
+      reason = `position uncertain (${sigPos.toFixed(2)} m): walk into open sky`;
+    } else if (this._mode === 'vio-only') {
+      indicator = 'yellow';
+      reason = `no RTK for ${(xr.t - this.lastAcceptedT).toFixed(0)} s: following VIO (${ds.toFixed(0)} m walked)`;
+    } else if (sigHead > o.greenHeadingSigma_deg) {
+      indicator = 'yellow';
+      reason = `heading settling (${sigHead.toFixed(2)} deg): keep walking`;
+    } else if (sigPos > o.greenPosSigma_m) {
+      indicator = 'yellow';
+      reason = `position settling (${(sigPos * 100).toFixed(1)} cm)`;
+    } else {
+      indicator = 'green';
+      reason = 'RTK fixed and aligned';
+    }
+    return registeredOutput(xr.t, this._mode, pose, transform, sigPos, sigAlt, sigHead, indicator, reason, lat);
+  }
+}
+
+function median(v: number[]): number {
+  const s = v.slice().sort((a, b) => a - b);
+  const m = s.length >> 1;
+  return s.length % 2 ? s[m]! : (s[m - 1]! + s[m]!) / 2;
+}
+
