@@ -90,8 +90,9 @@ export function decodeLocationAndSpeed(bytes: Uint8Array | DataView): LocationAn
   if (flags & 0x0001) result.speed_mps = r.u16() / 100;
   if (flags & 0x0002) result.totalDistance_m = r.u24() / 10;
   if (flags & 0x0004) {
-    result.lat = r.s32() * 1e-7;
-    result.lon = r.s32() * 1e-7;
+    // Divide (not multiply by 1e-7) so the double is the one nearest the decimal value.
+    result.lat = r.s32() / 1e7;
+    result.lon = r.s32() / 1e7;
   }
   if (flags & 0x0008) result.elevation_m = r.s24() / 100;
   if (flags & 0x0010) result.heading_deg = r.u16() / 100;

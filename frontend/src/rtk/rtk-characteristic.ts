@@ -75,10 +75,11 @@ export function decodeRtkCharacteristic(bytes: Uint8Array | DataView): RtkCharac
     numSV: v.getUint8(3),
     iTOW_ms: v.getUint32(4, true),
     // Full precision as UBX-NAV-HPPOSLLH: lon = lon*1e-7 + lonHp*1e-9 deg; height = (height + heightHp*0.1) mm.
-    lon_deg: v.getInt32(8, true) * 1e-7 + v.getInt8(24) * 1e-9,
-    lat_deg: v.getInt32(12, true) * 1e-7 + v.getInt8(25) * 1e-9,
-    height_m: (v.getInt32(16, true) + v.getInt8(26) * 0.1) / 1000,
-    hMSL_m: (v.getInt32(20, true) + v.getInt8(27) * 0.1) / 1000,
+    // Summed in integer 1e-9 degree and 0.1 mm units, divided once.
+    lon_deg: (v.getInt32(8, true) * 100 + v.getInt8(24)) / 1e9,
+    lat_deg: (v.getInt32(12, true) * 100 + v.getInt8(25)) / 1e9,
+    height_m: (v.getInt32(16, true) * 10 + v.getInt8(26)) / 10000,
+    hMSL_m: (v.getInt32(20, true) * 10 + v.getInt8(27)) / 10000,
     hAcc_m: v.getUint32(28, true) / 10000,
     vAcc_m: v.getUint32(32, true) / 10000,
     utc: {

@@ -116,7 +116,7 @@ export function decodeNavPvt(v: DataView): NavPvt {
     fixType: v.getUint8(20),
     gnssFixOK: (flags & 0x01) !== 0, diffSoln: (flags & 0x02) !== 0, carrSoln: (flags >> 6) & 0x03,
     numSV: v.getUint8(23),
-    lon_deg: v.getInt32(24, true) * 1e-7, lat_deg: v.getInt32(28, true) * 1e-7,
+    lon_deg: v.getInt32(24, true) / 1e7, lat_deg: v.getInt32(28, true) / 1e7,
     height_mm: v.getInt32(32, true), hMSL_mm: v.getInt32(36, true),
     hAcc_mm: v.getUint32(40, true), vAcc_mm: v.getUint32(44, true),
     gSpeed_mmps: v.getInt32(60, true),
@@ -132,12 +132,13 @@ export function decodeNavHpposllh(v: DataView): NavHpposllh {
     version: v.getUint8(0),
     invalidLlh: (v.getUint8(3) & 0x01) !== 0,
     iTOW_ms: v.getUint32(4, true),
-    lon_deg: v.getInt32(8, true) * 1e-7 + v.getInt8(24) * 1e-9,
-    lat_deg: v.getInt32(12, true) * 1e-7 + v.getInt8(25) * 1e-9,
-    height_mm: v.getInt32(16, true) + v.getInt8(26) * 0.1,
-    hMSL_mm: v.getInt32(20, true) + v.getInt8(27) * 0.1,
-    hAcc_mm: v.getUint32(28, true) * 0.1,
-    vAcc_mm: v.getUint32(32, true) * 0.1,
+    // Sum in integer 1e-9 degree / 0.1 mm units, then divide once: exact to the last bit.
+    lon_deg: (v.getInt32(8, true) * 100 + v.getInt8(24)) / 1e9,
+    lat_deg: (v.getInt32(12, true) * 100 + v.getInt8(25)) / 1e9,
+    height_mm: (v.getInt32(16, true) * 10 + v.getInt8(26)) / 10,
+    hMSL_mm: (v.getInt32(20, true) * 10 + v.getInt8(27)) / 10,
+    hAcc_mm: v.getUint32(28, true) / 10,
+    vAcc_mm: v.getUint32(32, true) / 10,
   };
 }
 
