@@ -1,0 +1,176 @@
+"""Element linking: which BIM elements a photo shows, from its camera frustum and the elements'
+axis-aligned bounding boxes in the model frame. Pure numpy, vectorised over all elements.
+
+For each element box:
+
+- **coverage**: the fraction of the box inside the frustum, measured on a 3 x 3 x 3 lattice of cell
+  centres (each stands for 1/27 of the box volume) between the near plane and ``max_range_m``;
+- **visibility**: the fraction of the camera rays that reach the box and hit it first. Rays are a
+  regular grid over the image plus one ray through each candidate's in-frustum centroid (so small
+  elements between grid rays still get tested). Ray-box hits are exact slab tests (Kay & Kajiya,
+  SIGGRAPH 1986) against every candidate box: an element behind a nearer box that covers it gets no
+  first hits and is excluded. Boxes containing the camera are not occluders;
+- **distance**: from the camera to the nearest point of the box (metres); elements beyond
+  ``max_range_m`` are excluded.
+
+``score = coverage * visibility * (1 - distance / max_range_m)``, in [0, 1].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from campata.images.pose import Intrinsics
+
+DEFAULT_MAX_RANGE_M = 80.0
+"""Farthest element distance linked to a photo."""
+NEAR_M = 0.05
+RAY_GRID = (32, 24)
+"""Rays across and down the image for the visibility test."""
+MIN_SCORE = 1e-3
+
+_LATTICE = np.array(
+    [(i, j, k) for i in (1 / 6, 1 / 2, 5 / 6) for j in (1 / 6, 1 / 2, 5 / 6) for k in (1 / 6, 1 / 2, 5 / 6)]
+)
+
+
+@dataclass(frozen=True)
+class Link:
+    index: int
+    """Row of the element in the input arrays."""
+    score: float
+    coverage: float
+    visibility: float
+    distance_m: float
+
+
+def _slab_hits(origin: np.ndarray, dirs: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Entry parameter t (>= 0) of each ray (R, 3) into each box (C, 3): (R, C), +inf when missed."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / dirs
+        t1 = (lo[None, :, :] - origin) * inv[:, None, :]
+        t2 = (hi[None, :, :] - origin) * inv[:, None, :]
+    tmin = np.minimum(t1, t2)
+    tmax = np.maximum(t1, t2)
+    # A ray parallel to a slab and outside it gives NaN (0 * inf): it misses that box.
+    tmin = np.where(np.isnan(tmin), np.inf, tmin)
+    tmax = np.where(np.isnan(tmax), -np.inf, tmax)
+    t_enter = np.maximum(tmin.max(axis=2), 0.0)
+    t_exit = tmax.min(axis=2)
+    return np.where(t_exit >= t_enter, t_enter, np.inf)
+
+
+def link_elements(
+    min_xyz: np.ndarray,
+    max_xyz: np.ndarray,
+    a_modelToCamera: np.ndarray,
+    b_modelToCamera: np.ndarray,
+    intrinsics: Intrinsics,
+    *,
+    max_range_m: float = DEFAULT_MAX_RANGE_M,
+    ray_grid: tuple[int, int] = RAY_GRID,
+) -> list[Link]:
+    """Links of the elements a photo shows, best first.
+
+    ``p_camera = a_modelToCamera @ p_model + b_modelToCamera`` (camera metres; ``a`` may include the
+    model's unit scale). ``min_xyz``/``max_xyz`` are (N, 3) model-frame box corners.
+    """
+    lo_all = np.asarray(min_xyz, dtype=float)
+    hi_all = np.asarray(max_xyz, dtype=float)
+    if lo_all.shape[0] == 0:
+        return []
+    a = np.asarray(a_modelToCamera, dtype=float)
+    b = np.asarray(b_modelToCamera, dtype=float)
+    fx, fy, cx, cy = intrinsics.fx_px, intrinsics.fy_px, intrinsics.cx_px, intrinsics.cy_px
+    w, h = intrinsics.width_px, intrinsics.height_px
+
+    # 1. Bounding-sphere prefilter against the frustum planes (conservative).
+    centre = 0.5 * (lo_all + hi_all)
+    scale = float(np.cbrt(abs(np.linalg.det(a))))
+    radius = 0.5 * np.linalg.norm(hi_all - lo_all, axis=1) * scale
+    c_cam = centre @ a.T + b
+    depth = -c_cam[:, 2]
+    # Side planes through the camera and the image edges; inward unit normals in the camera frame.
+    ax_l, ax_r = (0.0 - cx) / fx, (w - cx) / fx
+    ay_t, ay_b = cy / fy, -(h - cy) / fy
+    normals = np.array(
+        [[1.0, 0.0, ax_l], [-1.0, 0.0, -ax_r], [0.0, -1.0, -ay_t], [0.0, 1.0, ay_b]]
+    )
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    side = c_cam @ normals.T
+    keep = (depth > NEAR_M - radius) & (depth < max_range_m + radius) & np.all(side > -radius[:, None], axis=1)
+    cand = np.nonzero(keep)[0]
+    if cand.size == 0:
+        return []
+    lo, hi = lo_all[cand], hi_all[cand]
+
+    # 2. Coverage on the lattice of cell centres, in the camera frame.
+    pts = lo[:, None, :] + (hi - lo)[:, None, :] * _LATTICE[None, :, :]
+    pc = pts @ a.T + b
+    z = -pc[..., 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = cx + fx * pc[..., 0] / z
+        v = cy - fy * pc[..., 1] / z
+    dist_pts = np.linalg.norm(pc, axis=2)
+    inside = (z > NEAR_M) & (dist_pts <= max_range_m) & (u >= 0) & (u <= w) & (v >= 0) & (v <= h)
+    coverage = inside.mean(axis=1)
+
+    # Distance from the camera to the nearest point of each box (model frame, then metres).
+    a_inv = np.linalg.inv(a)
+    cam_model = a_inv @ (-b)
+    nearest = np.clip(cam_model, lo, hi)
+    distance = np.linalg.norm((nearest - cam_model) @ a.T, axis=1)
+    contains_camera = np.all((cam_model >= lo) & (cam_model <= hi), axis=1)
+
+    sel = (coverage > 0) & (distance <= max_range_m)
+    if not np.any(sel):
+        return []
+
+    # 3. Visibility by first hits of camera rays (model frame).
+    nu, nv = ray_grid
+    us = (np.arange(nu) + 0.5) * (w / nu)
+    vs = (np.arange(nv) + 0.5) * (h / nv)
+    uu, vv = np.meshgrid(us, vs)
+    grid_dirs_cam = np.column_stack(((uu.ravel() - cx) / fx, -(vv.ravel() - cy) / fy, -np.ones(uu.size)))
+    # One extra ray through the centroid of each candidate's in-frustum lattice points.
+    weights = inside[..., None].astype(float)
+    centroid_cam = (pc * weights).sum(axis=1) / np.maximum(weights.sum(axis=1), 1.0)
+    sel_idx = np.nonzero(sel)[0]
+    extra_dirs_cam = centroid_cam[sel_idx] / np.maximum(-centroid_cam[sel_idx, 2:3], 1e-9)
+    dirs_cam = np.vstack((grid_dirs_cam, extra_dirs_cam))
+    dirs_model = dirs_cam @ a_inv.T
+    # Occluders: candidate boxes that do not contain the camera.
+    occ = ~contains_camera
+    t = _slab_hits(cam_model, dirs_model, lo, hi)
+    t[:, ~occ] = np.inf
+    # Rays have unit depth in the camera frame, so t is the depth in metres of the hit.
+    t = np.where(t <= max_range_m, t, np.inf)
+    first = np.argmin(t, axis=1)
+    hit_any = np.isfinite(t[np.arange(t.shape[0]), first])
+    n_grid = grid_dirs_cam.shape[0]
+    reached = np.isfinite(t[:n_grid]).sum(axis=0)
+    won = np.bincount(first[:n_grid][hit_any[:n_grid]], minlength=lo.shape[0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        visibility = np.where(reached > 0, won / np.maximum(reached, 1), np.nan)
+    # The centroid ray decides for boxes no grid ray reached, and rescues boxes it sees first.
+    extra_first = first[n_grid:]
+    extra_hit = hit_any[n_grid:]
+    for k, i in enumerate(sel_idx):
+        seen = bool(extra_hit[k] and extra_first[k] == i)
+        if np.isnan(visibility[i]):
+            visibility[i] = 1.0 if seen else 0.0
+        elif visibility[i] == 0.0 and seen:
+            visibility[i] = 1.0 / (reached[i] + 1.0)
+    visibility = np.where(contains_camera, 1.0, np.nan_to_num(visibility, nan=0.0))
+
+    proximity = np.clip(1.0 - distance / max_range_m, 0.0, 1.0)
+    score = coverage * visibility * proximity
+    links = [
+        Link(int(cand[i]), float(score[i]), float(coverage[i]), float(visibility[i]), float(distance[i]))
+        for i in sel_idx
+        if visibility[i] > 0 and score[i] >= MIN_SCORE
+    ]
+    links.sort(key=lambda link: (-link.score, link.distance_m))
+    return links

@@ -1,0 +1,134 @@
+"""Validation of uploaded photos and the renditions stored beside each original.
+
+First step of the ingest (:mod:`campata.images.service`): the bytes must be a complete baseline or
+progressive JPEG within the byte and pixel limits. The pixel count is checked from the frame header
+before anything is decoded, so a decompression bomb (a small file declaring 20,000 x 20,000 pixels)
+is refused in microseconds. Decoding uses libjpeg's DCT scaling (Pillow's ``draft``), which decodes
+at 1/2, 1/4 or 1/8 size directly and makes the web copy and the thumbnail cheap.
+"""
+
+from __future__ import annotations
+
+import io
+import warnings
+from dataclasses import dataclass
+
+from PIL import Image, ImageOps
+
+WEB_LONG_EDGE_PX = 1024
+"""Long edge of the web-sized copy."""
+THUMB_LONG_EDGE_PX = 256
+RENDITION_QUALITY = 82
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+class ImageRejectedError(ValueError):
+    """The upload is not a photo the platform takes; nothing was stored. ``status_code`` is the HTTP
+    answer and ``reason`` a short machine-readable code."""
+
+    status_code = 422
+    reason = "invalid-image"
+
+
+class EmptyImageError(ImageRejectedError):
+    reason = "empty-file"
+
+
+class NotJpegError(ImageRejectedError):
+    status_code = 415
+    reason = "not-a-jpeg"
+
+
+class TruncatedJpegError(ImageRejectedError):
+    reason = "truncated-jpeg"
+
+
+class CorruptJpegError(ImageRejectedError):
+    reason = "corrupt-jpeg"
+
+
+class ImageTooLargeError(ImageRejectedError):
+    status_code = 413
+    reason = "too-many-bytes"
+
+
+class TooManyPixelsError(ImageRejectedError):
+    status_code = 413
+    reason = "too-many-pixels"
+
+
+def check_signature(head: bytes) -> None:
+    """Refuse what is evidently not a JPEG from its first bytes (ITU-T T.81: SOI then a marker)."""
+    if len(head) == 0:
+        raise EmptyImageError("the file is empty")
+    if head.startswith(PNG_SIGNATURE):
+        raise NotJpegError("the file is a PNG image, not a JPEG")
+    if len(head) < 3 or head[0] != 0xFF or head[1] != 0xD8 or head[2] != 0xFF:
+        raise NotJpegError("the file is not a JPEG (no SOI marker)")
+
+
+def open_jpeg(data: bytes, *, max_bytes: int, max_pixels: int) -> Image.Image:
+    """Open (headers only, nothing decoded) a JPEG that passes the byte and pixel limits."""
+    if len(data) > max_bytes:
+        raise ImageTooLargeError(f"the photo is larger than the limit of {max_bytes} bytes")
+    check_signature(data[:8])
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            image = Image.open(io.BytesIO(data), formats=("JPEG",))
+    except (Image.DecompressionBombError, Image.DecompressionBombWarning) as exc:
+        raise TooManyPixelsError(f"the photo declares too many pixels ({exc})") from exc
+    except Image.UnidentifiedImageError as exc:
+        raise CorruptJpegError("the JPEG headers cannot be read") from exc
+    except (OSError, SyntaxError, ValueError) as exc:
+        raise CorruptJpegError(f"the JPEG headers are corrupt: {exc}") from exc
+    width, height = image.size
+    if width <= 0 or height <= 0:
+        raise CorruptJpegError("the JPEG declares an empty frame")
+    if width * height > max_pixels:
+        raise TooManyPixelsError(
+            f"the photo has {width} x {height} pixels, more than the limit of {max_pixels} pixels"
+        )
+    return image
+
+
+@dataclass(frozen=True)
+class Renditions:
+    web_jpeg: bytes
+    web_size_px: tuple[int, int]
+    thumb_jpeg: bytes
+    thumb_size_px: tuple[int, int]
+
+
+def _encode(image: Image.Image) -> bytes:
+    out = io.BytesIO()
+    image.save(out, format="JPEG", quality=RENDITION_QUALITY)
+    return out.getvalue()
+
+
+def make_renditions(image: Image.Image) -> Renditions:
+    """Decode the whole JPEG (at the smallest DCT scale that still covers the web size) and make the
+    web copy and the thumbnail, turned upright by the EXIF Orientation. A truncated or corrupt
+    entropy-coded segment raises here."""
+    w, h = image.size
+    scale = WEB_LONG_EDGE_PX / max(w, h)
+    try:
+        if scale < 1.0:
+            image.draft("RGB", (max(1, int(w * scale)), max(1, int(h * scale))))
+        image.load()
+    except OSError as exc:
+        if "truncated" in str(exc):
+            raise TruncatedJpegError("the JPEG is truncated: its image data ends early") from exc
+        raise CorruptJpegError(f"the JPEG image data is corrupt: {exc}") from exc
+    except (SyntaxError, ValueError) as exc:
+        raise CorruptJpegError(f"the JPEG image data is corrupt: {exc}") from exc
+    decoded = image if image.mode in ("RGB", "L") else image.convert("RGB")
+    try:
+        decoded = ImageOps.exif_transpose(decoded)
+    except Exception:  # noqa: BLE001 - a corrupt Orientation tag must not lose the photo
+        pass
+    web = decoded.copy()
+    web.thumbnail((WEB_LONG_EDGE_PX, WEB_LONG_EDGE_PX), Image.Resampling.BILINEAR, reducing_gap=None)
+    thumb = web.copy()
+    thumb.thumbnail((THUMB_LONG_EDGE_PX, THUMB_LONG_EDGE_PX), Image.Resampling.BILINEAR)
+    return Renditions(_encode(web), web.size, _encode(thumb), thumb.size)

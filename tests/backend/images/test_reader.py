@@ -1,0 +1,241 @@
+"""The pose reader: the client's vectors, an independent reader (exiftool), third-party photos,
+and metadata that cannot be right."""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import shutil
+import subprocess
+from datetime import UTC, datetime
+
+import pytest
+from PIL import Image
+
+from campata.images.orientation import quaternion_angle_deg
+from campata.images.reader import magnetic_declination_deg, read_metadata
+
+from .conftest import break_gps_pointer, gps_exif, jpeg_bytes
+
+
+def _vectors(vectors_dir):
+    return json.loads((vectors_dir / "image-pose" / "expected.json").read_text())
+
+
+def _cases(vectors_dir):
+    return _vectors(vectors_dir)["cases"]
+
+
+def _read(path):
+    with Image.open(path) as image:
+        return read_metadata(image)
+
+
+def test_the_client_vectors_read_back_as_the_pose_that_was_written(vectors_dir):
+    vectors = _vectors(vectors_dir)
+    tol = vectors["tolerances"]
+    assert len(vectors["cases"]) >= 5
+    for case in vectors["cases"]:
+        exp = case["expected"]
+        meta = _read(vectors_dir / "image-pose" / case["file"])
+        pose = meta.pose
+        assert pose is not None, (case["name"], meta.pose_problem)
+        assert pose.source == "campata-xmp"
+        # Full precision through XMP: the very same doubles.
+        assert pose.latitude_deg == exp["latitude_deg"]
+        assert pose.longitude_deg == exp["longitude_deg"]
+        assert pose.altitude_m == exp["altitude_m"]
+        assert pose.altitude_ellipsoid_m == exp["altitude_ellipsoid_m"]
+        for k in "xyzw":
+            assert pose.q_cameraToEnu[k] == pytest.approx(exp["q_cameraToEnu"][k], abs=tol["quaternion"])
+        assert pose.heading_deg == pytest.approx(exp["heading_deg"], abs=tol["angle_deg"])
+        assert pose.pitch_deg == pytest.approx(exp["pitch_deg"], abs=tol["angle_deg"])
+        assert pose.roll_deg == pytest.approx(exp["roll_deg"], abs=tol["angle_deg"])
+        assert pose.registration_mode == exp["registration_mode"]
+        assert pose.position_uncertainty_m == exp["position_uncertainty_m"]
+        assert pose.heading_uncertainty_deg == exp["heading_uncertainty_deg"]
+        assert meta.captured_at == datetime.fromisoformat(exp["capture_time"].replace("Z", "+00:00"))
+        # The intrinsics refer to their own frame size and are scaled to the stored 64 x 48 image.
+        k = exp["intrinsics"]
+        sx = 64 / k["widthPx"]
+        if "fxPx" in k:
+            assert meta.intrinsics.fx_px == pytest.approx(k["fxPx"] * sx, abs=tol["intrinsics_px"])
+            assert meta.intrinsics.cx_px == pytest.approx(k["cxPx"] * sx, abs=tol["intrinsics_px"])
+            assert meta.intrinsics.source == "campata-xmp"
+        else:
+            assert meta.intrinsics.hfov_deg == pytest.approx(k["hfovDeg"], abs=1e-9)
+            assert meta.intrinsics.vfov_deg == pytest.approx(k["vfovDeg"], abs=1e-9)
+        # The EXIF GPS IFD says the same at its own resolution.
+        gps = meta.exif["gps"]
+        d, m, s = gps["GPSLatitude"]
+        assert d + m / 60 + s / 3600 == pytest.approx(abs(exp["latitude_deg"]), abs=tol["gps_dms_deg"])
+        assert gps["GPSLatitudeRef"] == exp["gps_latitude_ref"]
+        assert gps["GPSLongitudeRef"] == exp["gps_longitude_ref"]
+        assert gps["GPSImgDirectionRef"] == "T"
+        assert gps["GPSImgDirection"] == pytest.approx(exp["gps_img_direction_deg"], abs=1e-12)
+        assert gps["GPSMapDatum"] == "WGS-84"
+
+
+needs_exiftool = pytest.mark.skipif(shutil.which("exiftool") is None, reason="exiftool is not installed")
+
+
+@needs_exiftool
+def test_exiftool_reads_the_tags_the_client_writes_and_finds_the_files_valid(vectors_dir):
+    cases = _cases(vectors_dir)
+    files = [str(vectors_dir / "image-pose" / c["file"]) for c in cases]
+    def run(*args):
+        out = subprocess.run(["exiftool", "-j", "-n", "-a", "-G1", *args, *files], capture_output=True, text=True, check=True)
+        return {r["SourceFile"]: r for r in json.loads(out.stdout)}
+
+    by_file = run()
+    validation = run("-validate", "-warning")
+    for case, path in zip(cases, files, strict=True):
+        tags, exp = by_file[path], case["expected"]
+        # -n prints the validation as "errors warnings minor-warnings".
+        assert validation[path]["ExifTool:Validate"] == "0 0 0", (case["name"], validation[path].get("ExifTool:Warning"))
+        assert tags["Composite:GPSLatitude"] == pytest.approx(exp["latitude_deg"], abs=1e-8)
+        assert tags["Composite:GPSLongitude"] == pytest.approx(exp["longitude_deg"], abs=1e-8)
+        assert tags["GPS:GPSAltitudeRef"] == exp["gps_altitude_ref"]
+        assert tags["GPS:GPSAltitude"] == pytest.approx(abs(exp["altitude_m"]), abs=5e-4)
+        assert tags["GPS:GPSImgDirectionRef"] == "T"
+        assert tags["GPS:GPSImgDirection"] == pytest.approx(exp["gps_img_direction_deg"], abs=1e-9)
+        assert tags["GPS:GPSMapDatum"] == "WGS-84"
+        assert tags["GPS:GPSHPositioningError"] == pytest.approx(exp["position_uncertainty_m"], abs=5e-4)
+        assert tags["GPS:GPSVersionID"] == "2 3 0 0"
+        assert tags["XMP-GPano:PoseHeadingDegrees"] == pytest.approx(exp["heading_deg"], abs=1e-9)
+        assert tags["XMP-GPano:PosePitchDegrees"] == pytest.approx(exp["pitch_deg"], abs=1e-9)
+        assert tags["XMP-GPano:PoseRollDegrees"] == pytest.approx(exp["roll_deg"], abs=1e-9)
+        assert tags["XMP-campata:Latitude"] == exp["latitude_deg"]
+        assert float(tags["XMP-campata:CameraToEnuQw"]) == pytest.approx(exp["q_cameraToEnu"]["w"], abs=1e-15)
+        assert tags["XMP-campata:RegistrationMode"] == exp["registration_mode"]
+        when = datetime.fromisoformat(exp["capture_time"].replace("Z", "+00:00"))
+        assert tags["GPS:GPSDateStamp"] == when.strftime("%Y:%m:%d")
+
+
+@needs_exiftool
+def test_pillow_getxmp_sees_the_campata_namespace(vectors_dir):
+    with Image.open(vectors_dir / "image-pose" / "rtk-level-north.jpg") as image:
+        xmp = image.getxmp()
+    desc = xmp["xmpmeta"]["RDF"]["Description"]
+    assert float(desc["Latitude"]) == 40.869190123456
+    assert desc["RegistrationMode"] == "rtk"
+
+
+def _shared(shared_data, rel):
+    path = shared_data / "images" / rel
+    if not path.exists():
+        pytest.skip(f"{path} is absent")
+    return path
+
+
+def test_a_dji_drone_photo_gives_gimbal_attitude_and_relative_altitude(shared_data):
+    meta = _read(_shared(shared_data, "drone-dji-brighton-beach/DJI_0018.JPG"))
+    pose = meta.pose
+    assert pose.source == "drone-dji" and pose.registration_mode == "drone-gnss"
+    # Values stated in the sample's PROVENANCE.md.
+    assert pose.latitude_deg == pytest.approx(46.842607, abs=1e-6)
+    assert pose.longitude_deg == pytest.approx(-91.99456, abs=1e-6)
+    assert pose.altitude_m == pytest.approx(198.31)
+    assert pose.relative_altitude_m == pytest.approx(39.80)
+    assert (pose.heading_deg, pose.pitch_deg, pose.roll_deg) == pytest.approx((45.0, -89.9, 0.0))
+    assert pose.position_uncertainty_m > 1.0
+    # FC300S: 3.61 mm, 20 mm equivalent -> about 84 degrees across the long side.
+    assert meta.intrinsics.hfov_deg == pytest.approx(math.degrees(2 * math.atan(18 / 20)), abs=1e-9)
+
+
+def test_a_nadir_dji_photo_at_exactly_minus_90_keeps_its_yaw(shared_data):
+    pose = _read(_shared(shared_data, "drone-dji-brighton-beach/DJI_0021.JPG")).pose
+    assert pose.pitch_deg == pytest.approx(-90.0)
+    assert pose.heading_deg == pytest.approx(45.0, abs=1e-9)
+
+
+def test_a_phone_photo_with_true_heading_gets_heading_only_with_its_stated_error(shared_data):
+    pose = _read(_shared(shared_data, "exif-gps-jpegs/exiftool-t-images/Apple.jpg")).pose
+    assert pose.source == "exif-gps" and pose.orientation == "heading"
+    assert pose.heading_reference == "true"
+    assert pose.heading_deg == pytest.approx(342.0498753, abs=1e-7)  # exiftool -n: 342.0498753
+    assert pose.position_uncertainty_m == pytest.approx(165.0)
+    assert pose.tilt_uncertainty_deg >= 20.0 and pose.heading_uncertainty_deg >= 5.0
+
+
+def test_a_magnetic_phone_heading_is_corrected_by_the_world_magnetic_model(shared_data):
+    meta = _read(_shared(shared_data, "exif-gps-jpegs/ianare-exif-samples/HMD_Nokia_8.3_5G.jpg"))
+    pose = meta.pose
+    assert pose.heading_reference == "magnetic-corrected"
+    declination = magnetic_declination_deg(pose.latitude_deg, pose.longitude_deg, 0.0, meta.captured_at)
+    # Helsinki in 2022: declination about +10 deg east (NOAA WMM2020 calculator: 9.9 deg E).
+    assert 9.0 < declination < 11.0
+    assert pose.heading_deg == pytest.approx((56.0 + declination) % 360.0, abs=1e-9)
+
+
+def test_a_photo_with_position_but_no_direction_is_located_without_orientation(shared_data):
+    pose = _read(_shared(shared_data, "opensfm-berlin-gcp/images/01.jpg")).pose
+    assert pose.orientation == "none" and pose.q_cameraToEnu is None
+    assert pose.latitude_deg == pytest.approx(52.518917, abs=1e-6)
+    assert pose.position_uncertainty_m == pytest.approx(25.0)  # GPSDOP 5 x 5 m
+
+
+def test_gps_altitude_below_sea_level_is_negative(shared_data):
+    pose = _read(_shared(shared_data, "exif-gps-jpegs/exiftool-t-images/GoPro.jpg")).pose
+    assert pose.altitude_m == pytest.approx(-3.983)
+
+
+def test_a_gpano_pose_with_gps_position_is_read():
+    xmp = (
+        b'<x:xmpmeta xmlns:x="adobe:ns:meta/"><rdf:RDF xmlns:rdf="http://www.w3.org/1999/02/22-rdf-syntax-ns#">'
+        b'<rdf:Description rdf:about="" xmlns:GPano="http://ns.google.com/photos/1.0/panorama/">'
+        b"<GPano:PoseHeadingDegrees>123.5</GPano:PoseHeadingDegrees><GPano:PosePitchDegrees>-10</GPano:PosePitchDegrees>"
+        b"<GPano:PoseRollDegrees>2.5</GPano:PoseRollDegrees></rdf:Description></rdf:RDF></x:xmpmeta>"
+    )
+    data = jpeg_bytes(exif=gps_exif(), xmp=xmp)
+    meta = read_metadata(Image.open(io.BytesIO(data)))
+    pose = meta.pose
+    assert pose.source == "gpano"
+    assert (pose.heading_deg, pose.pitch_deg, pose.roll_deg) == pytest.approx((123.5, -10.0, 2.5))
+    assert pose.latitude_deg == pytest.approx(40 + 52 / 60 + 9.12 / 3600)
+
+
+def test_a_photo_without_metadata_has_no_pose_and_says_why():
+    meta = read_metadata(Image.open(io.BytesIO(jpeg_bytes())))
+    assert meta.pose is None and meta.pose_problem == "no position in the metadata"
+
+
+def test_a_broken_gps_ifd_offset_leaves_the_photo_without_pose_but_readable():
+    data = jpeg_bytes(exif=break_gps_pointer(gps_exif()))
+    with pytest.warns(UserWarning):
+        meta = read_metadata(Image.open(io.BytesIO(data)))
+    assert meta.pose is None
+    assert "GPS IFD" in meta.pose_problem
+    assert meta.exif["ifd0"]["Make"] == "TestCam"
+
+
+def test_gps_rationals_with_zero_denominators_are_invalid_not_nan():
+    data = jpeg_bytes(exif=gps_exif(lat=((46, 0), (50, 1), (0, 1))))
+    meta = read_metadata(Image.open(io.BytesIO(data)))
+    assert meta.pose is None and "zero denominator" in meta.pose_problem
+    assert meta.exif["gps"]["GPSLatitude"][0] is None
+
+
+def test_latitude_91_is_invalid():
+    data = jpeg_bytes(exif=gps_exif(lat=((91, 1), (0, 1), (0, 1))))
+    meta = read_metadata(Image.open(io.BytesIO(data)))
+    assert meta.pose is None and "latitude 91" in meta.pose_problem
+
+
+def test_a_zero_denominator_in_the_heading_is_invalid():
+    data = jpeg_bytes(exif=gps_exif(direction=(12, 0)))
+    meta = read_metadata(Image.open(io.BytesIO(data)))
+    assert meta.pose is None and "GPSImgDirection has a zero denominator" in meta.pose_problem
+
+
+def test_gps_date_and_time_give_a_utc_capture_time():
+    import piexif
+
+    data = jpeg_bytes(exif=gps_exif(extra={
+        piexif.GPSIFD.GPSDateStamp: b"2026:12:14",
+        piexif.GPSIFD.GPSTimeStamp: ((10, 1), (21, 1), (7250, 1000)),
+    }))
+    meta = read_metadata(Image.open(io.BytesIO(data)))
+    assert meta.captured_at == datetime(2026, 12, 14, 10, 21, 7, 250000, tzinfo=UTC)
+    assert quaternion_angle_deg(meta.pose.q_cameraToEnu or {"x": 0, "y": 0, "z": 0, "w": 1}, {"x": 0, "y": 0, "z": 0, "w": 1}) >= 0
