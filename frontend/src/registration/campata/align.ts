@@ -95,3 +95,161 @@ export function solveAlignment(inp: AlignmentInput): Alignment | null {
   }
   return { yaw_rad: yaw, tx, ty, tz, cax, cay, sumWh: sw, sumWv: swv, infoYaw: info, chi2 };
 }
+
+/** Input extension for the drift-aware solve: σ_i = s_i − s_ref, distance walked relative to the reference fix (<= 0), metres. */
+export interface DriftInput extends AlignmentInput {
+  ds: Float64Array;
+}
+
+export function allocDriftInput(capacity: number): DriftInput {
+  return { ...allocAlignmentInput(capacity), ds: new Float64Array(capacity) };
+}
+
+export interface DriftAlignment {
+  yaw_rad: number;
+  tx: number;
+  ty: number;
+  tz: number;
+  /** VIO drift rate in ENU (metres of error per metre walked). */
+  dx: number;
+  dy: number;
+  dz: number;
+  /** Covariance of (yaw, tx, ty, dx, dy), row-major 5x5. */
+  cov: Float64Array;
+  /** Variances of (tz, dz) and their covariance. */
+  varTz: number;
+  varDz: number;
+  covTzDz: number;
+  chi2: number;
+}
+
+/** Solve the n x n system H x = b in place (Gaussian elimination, partial pivoting). False when singular. */
+function solveLinear(h: Float64Array, b: Float64Array, n: number): boolean {
+  for (let c = 0; c < n; c++) {
+    let p = c;
+    for (let r = c + 1; r < n; r++) if (Math.abs(h[r * n + c]!) > Math.abs(h[p * n + c]!)) p = r;
+    const piv = h[p * n + c]!;
+    if (!(Math.abs(piv) > 1e-300)) return false;
+    if (p !== c) {
+      for (let k = 0; k < n; k++) {
+        const t = h[c * n + k]!;
+        h[c * n + k] = h[p * n + k]!;
+        h[p * n + k] = t;
+      }
+      const t = b[c]!;
+      b[c] = b[p]!;
+      b[p] = t;
+    }
+    for (let r = c + 1; r < n; r++) {
+      const f = h[r * n + c]! / piv;
+      if (f === 0) continue;
+      for (let k = c; k < n; k++) h[r * n + k] = h[r * n + k]! - f * h[c * n + k]!;
+      b[r] = b[r]! - f * b[c]!;
+    }
+  }
+  for (let r = n - 1; r >= 0; r--) {
+    let s = b[r]!;
+    for (let k = r + 1; k < n; k++) s -= h[r * n + k]! * b[k]!;
+    b[r] = s / h[r * n + r]!;
+  }
+  return true;
+}
+
+const H5 = new Float64Array(25);
+const HW = new Float64Array(25);
+const B5 = new Float64Array(5);
+const E5 = new Float64Array(5);
+
+/**
+ * The alignment with a linear VIO drift term: g_i = R(θ) a_i + t + D σ_i, D the drift rate (error
+ * per metre walked, ENU) with a zero-mean Gaussian prior of SD `priorDriftH` / `priorDriftV`.
+ * Gauss-Newton from the closed-form yaw (three steps: the model is linear in t and D, nearly linear
+ * in θ near the Procrustes solution). The VIO of a phone drifts in a direction that wanders slowly
+ * (metres of error per hundred metres walked); without D that drift reads as a rotation of the
+ * track on straight legs and biases the heading by up to the drift rate in radians.
+ */
+export function solveAlignmentDrift(inp: DriftInput, start: Alignment, priorDriftH: number, priorDriftV: number): DriftAlignment | null {
+  const { n, ax, ay, az, gx, gy, gz, wh, wv, ds } = inp;
+  let yaw = start.yaw_rad, tx = start.tx, ty = start.ty, dx = 0, dy = 0;
+  const pH = 1 / (priorDriftH * priorDriftH);
+  for (let it = 0; it < 3; it++) {
+    H5.fill(0);
+    B5.fill(0);
+    const c = Math.cos(yaw), s = Math.sin(yaw);
+    for (let i = 0; i < n; i++) {
+      const w = wh[i]!;
+      if (w === 0) continue;
+      const bx = c * ax[i]! - s * ay[i]!;
+      const by = s * ax[i]! + c * ay[i]!;
+      const si = ds[i]!;
+      const rx = gx[i]! - (bx + tx + dx * si);
+      const ry = gy[i]! - (by + ty + dy * si);
+      // Rows of the Jacobian of the model: x: [-by, 1, 0, si, 0], y: [bx, 0, 1, 0, si].
+      E5[0] = -by; E5[1] = 1; E5[2] = 0; E5[3] = si; E5[4] = 0;
+      for (let a = 0; a < 5; a++) {
+        const ea = E5[a]!;
+        if (ea === 0) continue;
+        B5[a] = B5[a]! + w * ea * rx;
+        for (let b = 0; b < 5; b++) H5[a * 5 + b] = H5[a * 5 + b]! + w * ea * E5[b]!;
+      }
+      E5[0] = bx; E5[1] = 0; E5[2] = 1; E5[3] = 0; E5[4] = si;
+      for (let a = 0; a < 5; a++) {
+        const ea = E5[a]!;
+        if (ea === 0) continue;
+        B5[a] = B5[a]! + w * ea * ry;
+        for (let b = 0; b < 5; b++) H5[a * 5 + b] = H5[a * 5 + b]! + w * ea * E5[b]!;
+      }
+    }
+    H5[18] = H5[18]! + pH;
+    H5[24] = H5[24]! + pH;
+    B5[3] = B5[3]! - pH * dx;
+    B5[4] = B5[4]! - pH * dy;
+    HW.set(H5);
+    if (!solveLinear(HW, B5, 5)) return null;
+    yaw += B5[0]!;
+    tx += B5[1]!;
+    ty += B5[2]!;
+    dx += B5[3]!;
+    dy += B5[4]!;
+  }
+  // Covariance = H^-1 at the solution (H from the last step is close enough).
+  const cov = new Float64Array(25);
+  for (let k = 0; k < 5; k++) {
+    HW.set(H5);
+    B5.fill(0);
+    B5[k] = 1;
+    if (!solveLinear(HW, B5, 5)) return null;
+    for (let r = 0; r < 5; r++) cov[r * 5 + k] = B5[r]!;
+  }
+  // Vertical: (tz, dz) by weighted linear least squares with the prior on dz.
+  let s00 = 0, s01 = 0, s11 = 1 / (priorDriftV * priorDriftV), r0 = 0, r1 = 0;
+  for (let i = 0; i < n; i++) {
+    const w = wv[i]!;
+    const si = ds[i]!;
+    const v = gz[i]! - az[i]!;
+    s00 += w;
+    s01 += w * si;
+    s11 += w * si * si;
+    r0 += w * v;
+    r1 += w * si * v;
+  }
+  const det = s00 * s11 - s01 * s01;
+  let tz = start.tz, dz = 0, varTz = Infinity, varDz = Infinity, covTzDz = 0;
+  if (det > 0) {
+    tz = (s11 * r0 - s01 * r1) / det;
+    dz = (s00 * r1 - s01 * r0) / det;
+    varTz = s11 / det;
+    varDz = s00 / det;
+    covTzDz = -s01 / det;
+  }
+  const c = Math.cos(yaw), s = Math.sin(yaw);
+  let chi2 = 0;
+  for (let i = 0; i < n; i++) {
+    const si = ds[i]!;
+    const rx = gx[i]! - (c * ax[i]! - s * ay[i]! + tx + dx * si);
+    const ry = gy[i]! - (s * ax[i]! + c * ay[i]! + ty + dy * si);
+    const rz = gz[i]! - (az[i]! + tz + dz * si);
+    chi2 += wh[i]! * (rx * rx + ry * ry) + wv[i]! * rz * rz;
+  }
+  return { yaw_rad: yaw, tx, ty, tz, dx, dy, dz, cov, varTz, varDz, covTzDz, chi2 };
+}

@@ -21,7 +21,7 @@ import { DEG, viewerYawInXr_rad, wrapPi, qRotate, qConj } from '../math.ts';
 import { VioTrack } from '../track.ts';
 import { EnuFrame } from '../../geo/wgs84.ts';
 import { UndulationTracker, gateFixNumbers, gateXr, makeTransform, notYet, registeredOutput, viewerToEnu } from '../common.ts';
-import { allocAlignmentInput, solveAlignment, type Alignment, type AlignmentInput } from './align.ts';
+import { allocDriftInput, solveAlignment, solveAlignmentDrift, type DriftAlignment, type DriftInput } from './align.ts';
 
 export interface CampataOptions {
   /** Fixes with a larger hAcc are not used (1-sigma, metres). Default 0.1. */
@@ -44,8 +44,10 @@ export interface CampataOptions {
   windowMaxAge_s: number;
   /** VIO position drift, 1-sigma fraction of distance walked (the paper's 0.8 %). Default 0.008. */
   driftFraction: number;
-  /** Fraction of that drift that is relative between nearby fixes (weights window points). Default 0.5. */
-  windowDriftFraction: number;
+  /** Vertical VIO drift prior, fraction of distance walked. Default 0.003. */
+  driftVerticalFraction: number;
+  /** Distance over which the drift direction wanders by one radian squared, metres. Default 200. */
+  driftDirectionLength_m: number;
   /** VIO yaw random walk, degrees per sqrt(metre walked). Default 0.05. */
   yawRandomWalk_deg_per_sqrt_m: number;
   /** Correlation time of GNSS errors, seconds (inflates sigmas: fixes within it are not independent). Default 20. */
@@ -97,7 +99,8 @@ export const CAMPATA_DEFAULTS: Readonly<CampataOptions> = Object.freeze({
   windowMaxFixes: 300,
   windowMaxAge_s: 600,
   driftFraction: 0.008,
-  windowDriftFraction: 0.5,
+  driftVerticalFraction: 0.003,
+  driftDirectionLength_m: 200,
   yawRandomWalk_deg_per_sqrt_m: 0.05,
   gnssCorrelation_s: 20,
   outlierGate: 5,
@@ -148,6 +151,14 @@ interface Transform4 {
   tz: number;
 }
 
+/** The solved target: a transform plus the drift rate D (ENU, per metre walked) from walked distance sRef. */
+interface Target extends Transform4 {
+  dx: number;
+  dy: number;
+  dz: number;
+  sRef: number;
+}
+
 function levelOfXr(x: number, y: number, z: number, out: number[]): number[] {
   out[0] = x;
   out[1] = -z;
@@ -162,15 +173,15 @@ export class CampataRegistration implements RegistrationEstimator {
   private undulation: UndulationTracker;
   private frame: EnuFrame | null = null;
   private window: WindowFix[] = [];
-  private input: AlignmentInput;
+  private input: DriftInput;
   private lastXr: XrRecord | null = null;
   private lastXrT = -Infinity;
   private lastFixT = -Infinity;
   private latency_s: number;
   private minClockOffset_s = Infinity;
   private acceptedSinceLatency = 0;
-  private solution: Alignment | null = null;
-  private target: Transform4 | null = null;
+  private solution: DriftAlignment | null = null;
+  private target: Target | null = null;
   private shown: Transform4 | null = null;
   private registered = false;
   private _mode: RegistrationMode = 'uninitialized';
@@ -188,7 +199,7 @@ export class CampataRegistration implements RegistrationEstimator {
     this.options = { ...CAMPATA_DEFAULTS, ...options };
     this.undulation = new UndulationTracker(geoidUndulation_m);
     this.latency_s = this.options.initialLatency_s;
-    this.input = allocAlignmentInput(this.options.windowMaxFixes + 8);
+    this.input = allocDriftInput(this.options.windowMaxFixes + 8);
   }
 
   get mode(): RegistrationMode {
@@ -256,13 +267,13 @@ export class CampataRegistration implements RegistrationEstimator {
     }
     this.track.applyRigid(phi, dx, dy, dz);
     // Transforms: E = Rz(θ) A p_old + t with p_old = Ry(−φ)(p_new − d) gives θ' = θ − φ, t' = t − Rz(θ') A d.
-    const fixT = (tr: Transform4 | null): Transform4 | null => {
+    const fixT = <T extends Transform4>(tr: T | null): T | null => {
       if (!tr) return null;
       const yaw = tr.yaw - phi;
       const c = Math.cos(yaw), s = Math.sin(yaw);
       // A d = (dx, −dz, dy)
       const lx = dx, ly = -dz, lz = dy;
-      return { yaw, tx: tr.tx - (c * lx - s * ly), ty: tr.ty - (s * lx + c * ly), tz: tr.tz - lz };
+      return { ...tr, yaw, tx: tr.tx - (c * lx - s * ly), ty: tr.ty - (s * lx + c * ly), tz: tr.tz - lz };
     };
     this.target = fixT(this.target);
     this.shown = fixT(this.shown);
@@ -327,8 +338,8 @@ export class CampataRegistration implements RegistrationEstimator {
     const sol = this.target;
     if (sol && this.registered) {
       const c = Math.cos(sol.yaw), s = Math.sin(sol.yaw);
-      const px = c * f.a[0]! - s * f.a[1]! + sol.tx;
-      const py = s * f.a[0]! + c * f.a[1]! + sol.ty;
+      const px = c * f.a[0]! - s * f.a[1]! + sol.tx + sol.dx * (f.s - sol.sRef);
+      const py = s * f.a[0]! + c * f.a[1]! + sol.ty + sol.dy * (f.s - sol.sRef);
       const res = Math.hypot(f.enu[0]! - px, f.enu[1]! - py);
       const sPred = this.predictedSigmaPos(f.s);
       const gate = o.outlierGate * Math.hypot(f.hacc, sPred, o.outlierFloor_m);
@@ -397,8 +408,8 @@ export class CampataRegistration implements RegistrationEstimator {
     const c = Math.cos(sol.yaw), s = Math.sin(sol.yaw);
     const tx: number[] = [], ty: number[] = [];
     for (const f of pend) {
-      tx.push(f.enu[0]! - (c * f.a[0]! - s * f.a[1]!));
-      ty.push(f.enu[1]! - (s * f.a[0]! + c * f.a[1]!));
+      tx.push(f.enu[0]! - (c * f.a[0]! - s * f.a[1]!) - sol.dx * (f.s - sol.sRef));
+      ty.push(f.enu[1]! - (s * f.a[0]! + c * f.a[1]!) - sol.dy * (f.s - sol.sRef));
     }
     const mx = median(tx), my = median(ty);
     // Consistent with each other up to the fixes' accuracy plus the heading lever over their span.
@@ -435,17 +446,29 @@ export class CampataRegistration implements RegistrationEstimator {
 
   // ---------------------------------------------------------------- solve
 
+  /**
+   * Per-axis variance of a window fix for the solve: its own accuracy, the wander of the drift rate
+   * over the distance walked since (an integrated random walk of the drift direction: variance
+   * h^2 |Δs|^3 / (3 L)), the yaw random walk at its lever arm, and what bridged resets add.
+   */
+  private varianceH(f: WindowFix, last: WindowFix): number {
+    const o = this.options;
+    const ds = Math.abs(last.s - f.s);
+    const wander = (o.driftFraction * o.driftFraction * ds * ds * ds) / (3 * o.driftDirectionLength_m) / 2;
+    const rw = o.yawRandomWalk_deg_per_sqrt_m * DEG;
+    const lever = Number.isFinite(f.a[0]!) && Number.isFinite(last.a[0]!) ? Math.hypot(f.a[0]! - last.a[0]!, f.a[1]! - last.a[1]!) : 0;
+    return (f.hacc * f.hacc) / 2 + wander + rw * rw * ds * lever * lever + f.bridgeVar;
+  }
+
   /** Build the solver input from accepted window fixes with the current robust weights. */
   private fillInput(): number {
-    const o = this.options;
     const inp = this.input;
     const last = this.window[this.window.length - 1]!;
     let n = 0;
     for (const f of this.window) {
       if (f.state !== 'accepted' || !Number.isFinite(f.a[0]!)) continue;
-      const drift = o.driftFraction * o.windowDriftFraction * Math.max(0, last.s - f.s);
-      const varH = (f.hacc * f.hacc) / 2 + drift * drift + f.bridgeVar;
-      const varV = f.vacc * f.vacc + drift * drift + f.bridgeVar;
+      const varH = this.varianceH(f, last);
+      const varV = f.vacc * f.vacc + 2 * (varH - (f.hacc * f.hacc) / 2);
       inp.ax[n] = f.a[0]!;
       inp.ay[n] = f.a[1]!;
       inp.az[n] = f.a[2]!;
@@ -454,50 +477,65 @@ export class CampataRegistration implements RegistrationEstimator {
       inp.gz[n] = f.enu[2]!;
       inp.wh[n] = f.robust / varH;
       inp.wv[n] = f.robust / varV;
+      inp.ds[n] = f.s - last.s;
       n++;
     }
     inp.n = n;
     return n;
   }
 
+  /** Closed-form start, then the drift-aware Gauss-Newton solve. */
+  private solveOnce(): DriftAlignment | null {
+    if (this.fillInput() === 0) return null;
+    const start = solveAlignment(this.input);
+    if (!start) return null;
+    return solveAlignmentDrift(this.input, start, this.options.driftFraction, this.options.driftVerticalFraction);
+  }
+
   /** Iteratively reweighted solve (Cauchy loss); updates the target transform and sigmas. */
   private solve(robust: boolean): void {
     const o = this.options;
     for (const f of this.window) if (f.state === 'accepted') f.robust = 1;
-    let sol: Alignment | null = null;
+    let sol: DriftAlignment | null = null;
     const iters = robust ? 4 : 1;
+    const last = this.window[this.window.length - 1]!;
     for (let it = 0; it < iters; it++) {
-      if (this.fillInput() === 0) return;
-      sol = solveAlignment(this.input);
+      sol = this.solveOnce();
       if (!sol) return;
       if (it === iters - 1) break;
       const c = Math.cos(sol.yaw_rad), s = Math.sin(sol.yaw_rad);
-      const last = this.window[this.window.length - 1]!;
       for (const f of this.window) {
         if (f.state !== 'accepted' || !Number.isFinite(f.a[0]!)) continue;
-        const rx = f.enu[0]! - (c * f.a[0]! - s * f.a[1]! + sol.tx);
-        const ry = f.enu[1]! - (s * f.a[0]! + c * f.a[1]! + sol.ty);
-        const drift = o.driftFraction * o.windowDriftFraction * Math.max(0, last.s - f.s);
-        const sig = Math.sqrt(f.hacc * f.hacc + 2 * drift * drift + 2 * f.bridgeVar);
+        const ds = f.s - last.s;
+        const rx = f.enu[0]! - (c * f.a[0]! - s * f.a[1]! + sol.tx + sol.dx * ds);
+        const ry = f.enu[1]! - (s * f.a[0]! + c * f.a[1]! + sol.ty + sol.dy * ds);
+        const sig = Math.sqrt(2 * this.varianceH(f, last));
         const u = Math.hypot(rx, ry) / sig / o.cauchyScale;
         f.robust = 1 / (1 + u * u);
       }
     }
     if (!sol) return;
     this.solution = sol;
-    this.target = { yaw: sol.yaw_rad, tx: sol.tx, ty: sol.ty, tz: sol.tz };
+    this.target = { yaw: sol.yaw_rad, tx: sol.tx, ty: sol.ty, tz: sol.tz, dx: sol.dx, dy: sol.dy, dz: sol.dz, sRef: last.s };
     // Time-correlated GNSS errors: the window holds about span/τ independent samples.
     const acc = this.window.filter((f) => f.state === 'accepted');
     const span = acc.length > 1 ? acc[acc.length - 1]!.tArrival - acc[0]!.tArrival : 0;
     const nEff = Math.max(1, Math.min(acc.length, 1 + span / o.gnssCorrelation_s));
     const inflate = Math.sqrt(acc.length / nEff);
-    this.sigmaHeadingAtFix_rad = sol.infoYaw > 0 ? Math.min(Math.PI, inflate / Math.sqrt(sol.infoYaw)) : Math.PI;
-    // Translation sigma at the newest fix: information on the translation plus the heading lever from the centroid.
-    const last = this.window[this.window.length - 1]!;
-    const lever = Number.isFinite(last.a[0]!) ? Math.hypot(last.a[0]! - sol.cax, last.a[1]! - sol.cay) : 0;
-    const perAxis = inflate / Math.sqrt(sol.sumWh);
-    this.sigmaPosAtFix_m = Math.hypot(Math.SQRT2 * perAxis, this.sigmaHeadingAtFix_rad * lever);
-    this.sigmaAltAtFix_m = sol.sumWv > 0 ? inflate / Math.sqrt(sol.sumWv) : Infinity;
+    const C = sol.cov;
+    this.sigmaHeadingAtFix_rad = Math.min(Math.PI, inflate * Math.sqrt(Math.max(0, C[0]!)));
+    // Position at the newest fix: J C J^T with J = [[-by, 1, 0, 0, 0], [bx, 0, 1, 0, 0]].
+    let varPos = Infinity;
+    if (Number.isFinite(last.a[0]!)) {
+      const c = Math.cos(sol.yaw_rad), s = Math.sin(sol.yaw_rad);
+      const bx = c * last.a[0]! - s * last.a[1]!;
+      const by = s * last.a[0]! + c * last.a[1]!;
+      const vx = by * by * C[0]! - 2 * by * C[1]! + C[6]!;
+      const vy = bx * bx * C[0]! + 2 * bx * C[2]! + C[12]!;
+      varPos = vx + vy;
+    }
+    this.sigmaPosAtFix_m = inflate * Math.sqrt(Math.max(0, varPos));
+    this.sigmaAltAtFix_m = inflate * Math.sqrt(Math.max(0, sol.varTz));
     if (!this.registered) {
       const spread = this.windowSpread();
       if (
@@ -506,7 +544,7 @@ export class CampataRegistration implements RegistrationEstimator {
         this.sigmaHeadingAtFix_rad <= o.registerHeadingSigma_deg * DEG
       ) {
         this.registered = true;
-        this.shown = { ...this.target };
+        this.shown = { yaw: this.target.yaw, tx: this.target.tx, ty: this.target.ty, tz: this.target.tz };
       } else {
         this.reason = spread < o.minBaseline_m ? `aligning: walk ${(o.minBaseline_m - spread).toFixed(1)} m more` : `aligning: heading sigma ${(this.sigmaHeadingAtFix_rad / DEG).toFixed(2)} deg`;
       }
@@ -515,12 +553,20 @@ export class CampataRegistration implements RegistrationEstimator {
 
   /** Largest horizontal distance of an accepted window point from their centroid, metres. */
   private windowSpread(): number {
-    const sol = this.solution;
-    if (!sol) return 0;
+    let n = 0, cx = 0, cy = 0;
+    for (const f of this.window) {
+      if (f.state !== 'accepted' || !Number.isFinite(f.a[0]!)) continue;
+      cx += f.a[0]!;
+      cy += f.a[1]!;
+      n++;
+    }
+    if (!n) return 0;
+    cx /= n;
+    cy /= n;
     let m = 0;
     for (const f of this.window) {
       if (f.state !== 'accepted' || !Number.isFinite(f.a[0]!)) continue;
-      m = Math.max(m, Math.hypot(f.a[0]! - sol.cax, f.a[1]! - sol.cay));
+      m = Math.max(m, Math.hypot(f.a[0]! - cx, f.a[1]! - cy));
     }
     return 2 * m;
   }
@@ -538,9 +584,8 @@ export class CampataRegistration implements RegistrationEstimator {
     const costAt = (lag: number): number => {
       this.latency_s = lag;
       this.refreshVio();
-      if (this.fillInput() < 3) return Infinity;
-      const s = solveAlignment(this.input);
-      return s ? s.chi2 : Infinity;
+      const s = this.input.n >= 0 ? this.solveOnce() : null;
+      return s && this.input.n >= 3 ? s.chi2 : Infinity;
     };
     const c0 = costAt(current);
     let best = current;
@@ -605,9 +650,11 @@ export class CampataRegistration implements RegistrationEstimator {
     // Device position under both transforms.
     const ct = Math.cos(tg.yaw), st = Math.sin(tg.yaw);
     const cs = Math.cos(sh.yaw), ss = Math.sin(sh.yaw);
-    const ex = ct * p[0]! - st * p[1]! + tg.tx - (cs * p[0]! - ss * p[1]! + sh.tx);
-    const ey = st * p[0]! + ct * p[1]! + tg.ty - (ss * p[0]! + cs * p[1]! + sh.ty);
-    const ez = tg.tz - sh.tz;
+    // The target carries the drift correction D (s - sRef) walked since its reference fix.
+    const ds = this.track.distance_m - tg.sRef;
+    const ex = ct * p[0]! - st * p[1]! + tg.tx + tg.dx * ds - (cs * p[0]! - ss * p[1]! + sh.tx);
+    const ey = st * p[0]! + ct * p[1]! + tg.ty + tg.dy * ds - (ss * p[0]! + cs * p[1]! + sh.ty);
+    const ez = tg.tz + tg.dz * ds - sh.tz;
     const dyaw = wrapPi(tg.yaw - sh.yaw);
     let mx = alpha * ex, my = alpha * ey, mz = alpha * ez, my_aw = alpha * dyaw;
     // Budget: half for the rotation at the lever arm, half for the translation.
