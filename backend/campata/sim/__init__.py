@@ -21,7 +21,7 @@ by the benchmark beside its figures):
   0.5-2 m horizontal offset.
 - **Latency**: fix arrival = GNSS epoch + 0.18 s (the paper's Delta T) +/- 10 ms, or per scenario
   exactly 0.18 s, or 0.5 s with 50 ms (1 sigma) jitter; fixes arrive in order; 0.2 % are lost.
-- **VIO**: drift 0.75 % of the distance walked as a translation (azimuth random walk over 200 m)
+- **VIO**: drift 0.8 % of the distance walked as a translation (azimuth random walk, 500 m per rad^2)
   plus a yaw random walk of 0.01 deg/sqrt(s): about 0.8 % of distance overall (the paper's h);
   vertical drift 0.2 %; white frame noise 0.4 mm and 0.025 deg per axis; the XR frame is
   'local-floor' with an unknown yaw against North; tracking resets (scenario) restart the frame.

@@ -1,0 +1,388 @@
+"""Registration benchmark (``make bench-registration``): the ``paper`` and ``campata`` estimators,
+replayed by the Node replay CLI on simulated sessions of every scenario and several seeds, scored
+against ground truth beside the floor (an oracle that knows the true heading and sees only the
+fixes' own errors, see :mod:`bench.registration_oracle`).
+
+    .venv/bin/python -m bench.registration [--quick] [--seeds 3] [--scenario NAME ...]
+
+Prints the simulator's noise assumptions, then per scenario and estimator: time to first
+registration (s after walking starts), hologram error 10 m ahead (p50/p95/max, 3D and horizontal,
+cm), heading error (p50/p95, deg), horizontal position error (p50/p95, cm), share of time
+registered after the first registration, largest frame-to-frame hologram jump (cm), the ratio
+campata/paper, the floor, the viaduct figures (error growth under the deck against the VIO drift
+alone, recovery time after RTK fixed returns) and the issue's targets with PASS/MISS. Figures are
+pooled over seeds (percentiles over all frames of all seeds; time to first registration and
+recovery: the worst seed; share registered: the lowest). Everything goes to
+bench/out/registration.json. Definitions: :mod:`bench.registration_scoring`.
+
+Targets are informational: a MISS never fails the run; errors (a replay that crashes or writes
+the wrong number of lines) do, with exit code 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bench.registration_oracle import ORACLE_WINDOW_S, oracle_estimates
+from bench.registration_scoring import (
+    HOLOGRAM_VIEWER_POINT_M,
+    Estimates,
+    ScoringInputError,
+    Session,
+    apparent_positions,
+    hologram_errors,
+    hologram_jumps,
+    heading_errors_deg,
+    horizontal_errors,
+    load_estimates,
+    load_session,
+    percentiles,
+    recovery_time_s,
+    share_registered,
+    smooth_transforms,
+    time_to_first_registration,
+    xr_to_world,
+)
+
+REPO = Path(__file__).resolve().parents[1]
+OUT_DIR = REPO / "bench" / "out"
+REPLAY_CLI = REPO / "frontend" / "bin" / "campata-replay.mjs"
+ESTIMATORS = ("paper", "campata")
+FLOOR = "floor"
+PRE_DECK_S = 60.0
+"""The pre-deck level of an estimator is the p95 of its 3D hologram error over this long before the
+deck; it has recovered when the 1 s trailing mean of its error is within 1.5x that level and stays
+so for 5 s (errors of RTK fixed solutions are correlated over a minute, so a mean would make the
+criterion depend on where the receiver's error happens to be when RTK returns)."""
+
+
+# --- simulation and replay --------------------------------------------------------------------------
+
+def _simulate_one(args: tuple[str, int, str]) -> str:
+    from campata.sim import simulate, write_session
+
+    name, seed, path = args
+    write_session(simulate(name, seed), path)
+    return path
+
+
+def _replay_one(session_path: Path, estimator: str, out_path: Path) -> dict[str, Any]:
+    t0 = time.perf_counter()
+    proc = subprocess.run(
+        ["node", str(REPLAY_CLI), str(session_path), "--estimator", estimator, "--out", str(out_path)],
+        cwd=REPO, capture_output=True, text=True,
+    )
+    return {"rc": proc.returncode, "stderr": proc.stderr[-2000:], "wall_s": time.perf_counter() - t0}
+
+
+# --- scoring ------------------------------------------------------------------------------------------
+
+def score(session: Session, est: Estimates) -> dict[str, Any]:
+    """Per-session figures and the raw arrays to pool (see bench.registration_scoring)."""
+    ev = session.events
+    walk0 = float(ev.get("walking_start_t") or session.t[0])
+    reg = est.registered.copy()
+    ttfr = time_to_first_registration(session.t, reg, walk0)
+    share = share_registered(reg)
+    valid = reg & ~session.emulated
+    if reg.any():
+        valid[: int(np.argmax(reg))] = False
+    h3 = np.full(len(session.t), np.nan)
+    hh = np.full(len(session.t), np.nan)
+    hd = np.full(len(session.t), np.nan)
+    hp = np.full(len(session.t), np.nan)
+    if valid.any():
+        h3[valid], hh[valid] = hologram_errors(est.p[valid], est.r[valid], session.p_true[valid], session.r_true[valid])
+        hd[valid] = heading_errors_deg(est.r[valid], session.r_true[valid])
+        hp[valid] = horizontal_errors(est.p[valid], session.p_true[valid])
+
+    gt = xr_to_world(session.p_true, session.r_true, session.p_xr, session.r_xr)
+    gt_s = smooth_transforms(*gt, session.segment, ~session.emulated)
+    ge_r = np.repeat(np.eye(3)[None], len(session.t), 0)
+    ge_t = np.zeros((len(session.t), 3))
+    if valid.any():
+        ge_r[valid], ge_t[valid] = xr_to_world(est.p[valid], est.r[valid], session.p_xr[valid], session.r_xr[valid])
+    pair_ok = np.zeros(len(session.t), dtype=bool)
+    pair_ok[1:] = valid[1:] & valid[:-1]
+    jumps = hologram_jumps(gt_s, (ge_r, ge_t), session.p_true, session.r_true, pair_ok)
+
+    out: dict[str, Any] = {
+        "ttfr_s": ttfr, "share_registered": share, "frames_scored": int(valid.sum()),
+        "_h3": h3[valid], "_hh": hh[valid], "_hd": hd[valid], "_hp": hp[valid],
+        "max_jump_m": float(np.nanmax(jumps)) if np.isfinite(jumps).any() else None,
+    }
+    deck = ev.get("under_deck")
+    t_ret = ev.get("rtk_fixed_returns_t")
+    if deck:
+        d0, d1 = deck
+        pre = valid & (session.t >= d0 - PRE_DECK_S) & (session.t < d0)
+        level = float(np.percentile(h3[pre], 95)) if pre.any() else None
+        out["pre_deck_level_m"] = level
+        end = t_ret if t_ret is not None else d1
+        under = (session.t >= d0) & (session.t < end)
+        k0 = int(np.searchsorted(session.t, d0))
+        entry = valid & (session.t >= d0 - 1.0) & (session.t < d0)
+        # VIO drift alone: a perfect registration frozen at the deck entry.
+        w = session.p_true + session.r_true @ HOLOGRAM_VIEWER_POINT_M
+        frozen = (np.repeat(gt_s[0][k0][None], len(w), 0), np.repeat(gt_s[1][k0][None], len(w), 0))
+        vio_alone = np.linalg.norm(apparent_positions(gt_s, frozen, w) - w, axis=1)
+        # Segment changes under the deck would make "frozen" meaningless; the viaduct has none.
+        if entry.any() and under.any():
+            e_entry = float(np.mean(h3[entry]))
+            growth = h3[under] - e_entry
+            out["under_deck"] = {
+                "entry_error_m": e_entry,
+                "max_growth_m": float(np.nanmax(growth)) if np.isfinite(growth).any() else None,
+                "max_vio_drift_alone_m": float(np.max(vio_alone[under])),
+                "growth_at_end_m": float(np.nanmean(growth[-60:])) if np.isfinite(growth[-60:]).any() else None,
+                "vio_drift_alone_at_end_m": float(np.mean(vio_alone[under][-60:])),
+                "registered_share_under": float(valid[under].mean()),
+            }
+        out["recovery_s"] = recovery_time_s(session.t, np.where(valid, h3, np.nan), level, t_ret)
+    return out
+
+
+def _pool(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
+    cm = lambda d: {k: (None if v is None else v * 100.0) for k, v in d.items()}  # noqa: E731
+    cat = lambda key: np.concatenate([s[key] for s in per_seed]) if per_seed else np.zeros(0)  # noqa: E731
+    ttfr = [s["ttfr_s"] for s in per_seed]
+    share = [s["share_registered"] for s in per_seed]
+    jumps = [s["max_jump_m"] for s in per_seed]
+    out: dict[str, Any] = {
+        "seeds": len(per_seed),
+        "ttfr_s": None if any(v is None for v in ttfr) else max(ttfr),
+        "ttfr_s_per_seed": ttfr,
+        "hologram_3d_cm": cm(percentiles(cat("_h3"))),
+        "hologram_h_cm": cm(percentiles(cat("_hh"))),
+        "heading_deg": percentiles(cat("_hd")),
+        "position_h_cm": cm(percentiles(cat("_hp"))),
+        "share_registered": None if any(v is None for v in share) else min(share),
+        "max_jump_cm": None if any(v is None for v in jumps) else max(jumps) * 100.0,
+        "frames_scored": sum(s["frames_scored"] for s in per_seed),
+    }
+    if any("under_deck" in s for s in per_seed):
+        ud = [s.get("under_deck") for s in per_seed]
+        out["viaduct"] = {
+            "pre_deck_level_cm_per_seed": [None if s.get("pre_deck_level_m") is None else s["pre_deck_level_m"] * 100 for s in per_seed],
+            "max_growth_cm_per_seed": [None if u is None or u["max_growth_m"] is None else u["max_growth_m"] * 100 for u in ud],
+            "max_vio_drift_alone_cm_per_seed": [None if u is None else u["max_vio_drift_alone_m"] * 100 for u in ud],
+            "growth_over_vio_drift": [
+                None if u is None or u["max_growth_m"] is None else u["max_growth_m"] / u["max_vio_drift_alone_m"] for u in ud
+            ],
+            "recovery_s_per_seed": [s.get("recovery_s") for s in per_seed],
+        }
+        ratios = [r for r in out["viaduct"]["growth_over_vio_drift"] if r is not None]
+        rec = out["viaduct"]["recovery_s_per_seed"]
+        out["viaduct"]["worst_growth_over_vio_drift"] = max(ratios) if len(ratios) == len(ud) else None
+        out["viaduct"]["worst_recovery_s"] = None if any(r is None for r in rec) else max(rec)
+    return out
+
+
+# --- targets ------------------------------------------------------------------------------------------
+
+def targets(name: str, figs: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
+    """The issue's targets for scenario ``name`` (informational)."""
+    out: list[dict[str, Any]] = []
+    c, p, f = figs.get("campata"), figs.get("paper"), figs.get(FLOOR)
+
+    def add(what: str, measured, limit, ok) -> None:
+        out.append({"target": what, "measured": measured, "limit": limit,
+                    "result": "n/a" if measured is None or limit is None else ("PASS" if ok else "MISS")})
+
+    def p95(x):
+        return None if x is None else x["hologram_3d_cm"]["p95"]
+
+    if c is None:
+        return out
+    if name == "open-sky":
+        add("registered within 15 s of walking (s)", c["ttfr_s"], 15.0, c["ttfr_s"] is not None and c["ttfr_s"] <= 15.0)
+        lim = None if p95(f) is None else 1.15 * p95(f)
+        add("p95 hologram error <= 1.15 x floor (cm)", p95(c), lim, lim is not None and p95(c) is not None and p95(c) <= lim)
+        hp = c["heading_deg"]["p95"]
+        add("heading error p95 <= 0.25 deg", hp, 0.25, hp is not None and hp <= 0.25)
+    if p is not None and p95(p) is not None:
+        add("campata beats paper (p95 cm)", p95(c), p95(p), p95(c) is not None and p95(c) < p95(p))
+        if name in ("multipath", "latency-0.5-jitter", "tracking-reset"):
+            add("campata p95 <= paper p95 / 2 (cm)", p95(c), p95(p) / 2, p95(c) is not None and p95(c) <= p95(p) / 2)
+    if name in ("multipath", "latency-0.5-jitter", "tracking-reset") and p95(f) is not None:
+        lim = 1.3 * p95(f)
+        add("p95 hologram error <= 1.3 x floor (cm)", p95(c), lim, p95(c) is not None and p95(c) <= lim)
+    if name == "viaduct":
+        add("never unregistered after the first registration (share)", c["share_registered"], 1.0,
+            c["share_registered"] is not None and c["share_registered"] >= 1.0)
+        v = c.get("viaduct", {})
+        g = v.get("worst_growth_over_vio_drift")
+        add("under-deck error growth / VIO drift alone", g, 1.0, g is not None and g <= 1.0)
+        r = v.get("worst_recovery_s")
+        add("back within 1.5x pre-deck level after RTK fixed returns (s)", r, 15.0, r is not None and r <= 15.0)
+        j = c["max_jump_cm"]
+        add("no frame-to-frame hologram jump above 1 cm (cm)", j, 1.0, j is not None and j <= 1.0)
+    return out
+
+
+# --- printing -----------------------------------------------------------------------------------------
+
+def _f(x, nd=1) -> str:
+    return "-" if x is None else f"{x:.{nd}f}"
+
+
+def print_assumptions(assumptions_by_scenario: dict[str, dict[str, Any]]) -> None:
+    print("Simulator noise assumptions (from the sessions' meta lines):")
+    common: dict[str, Any] = {}
+    first = next(iter(assumptions_by_scenario.values()))
+    for k, v in first.items():
+        if all(a.get(k) == v for a in assumptions_by_scenario.values()):
+            common[k] = v
+    for k, v in common.items():
+        print(f"  {k:22s} {v}")
+    for name, a in assumptions_by_scenario.items():
+        for k, v in a.items():
+            if k not in common:
+                print(f"  [{name}] {k}: {v}")
+    print()
+
+
+def print_table(results: dict[str, Any]) -> None:
+    hdr = (f"{'estimator':9s} {'ttfr s':>7s} {'holo3D p50/p95/max cm':>22s} {'holoH p95':>9s} "
+           f"{'hdg p50/p95 deg':>16s} {'posH p50/p95 cm':>16s} {'reg %':>6s} {'jump cm':>8s}")
+    for name, sc in results["scenarios"].items():
+        print(f"== {name}  ({sc['seeds']} seeds)")
+        print(hdr)
+        for est in (*ESTIMATORS, FLOOR):
+            f = sc["figures"].get(est)
+            if f is None:
+                print(f"{est:9s} {'(not run: ' + sc.get('errors', {}).get(est, 'missing') + ')'}")
+                continue
+            h3, hh, hd, hp = f["hologram_3d_cm"], f["hologram_h_cm"], f["heading_deg"], f["position_h_cm"]
+            share = None if f["share_registered"] is None else 100 * f["share_registered"]
+            print(f"{est:9s} {_f(f['ttfr_s']):>7s} {_f(h3['p50']) + '/' + _f(h3['p95']) + '/' + _f(h3['max']):>22s} "
+                  f"{_f(hh['p95']):>9s} {_f(hd['p50'], 3) + '/' + _f(hd['p95'], 3):>16s} "
+                  f"{_f(hp['p50']) + '/' + _f(hp['p95']):>16s} {_f(share):>6s} {_f(f['max_jump_cm'], 2):>8s}")
+        r = sc.get("ratio_campata_over_paper")
+        if r:
+            print(f"campata/paper: p50 {_f(r['p50'], 2)}  p95 {_f(r['p95'], 2)}  max {_f(r['max'], 2)}   "
+                  f"campata/floor p95: {_f(sc.get('ratio_campata_over_floor_p95'), 2)}")
+        for est in (*ESTIMATORS, FLOOR):
+            v = (sc["figures"].get(est) or {}).get("viaduct")
+            if v:
+                print(f"  viaduct {est:8s} pre-deck level cm {[_f(x) for x in v['pre_deck_level_cm_per_seed']]}; "
+                      f"under-deck growth cm {[_f(x) for x in v['max_growth_cm_per_seed']]} vs VIO drift alone "
+                      f"{[_f(x) for x in v['max_vio_drift_alone_cm_per_seed']]}; recovery s "
+                      f"{[_f(x) for x in v['recovery_s_per_seed']]}")
+        for t in sc["targets"]:
+            print(f"  [{t['result']:4s}] {t['target']}: {_f(t['measured'], 3)} (limit {_f(t['limit'], 3)})")
+        print()
+
+
+# --- main ---------------------------------------------------------------------------------------------
+
+def main(argv: list[str] | None = None) -> int:
+    from campata.sim import SCENARIOS
+
+    ap = argparse.ArgumentParser(prog="python -m bench.registration", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="one seed per scenario (development)")
+    ap.add_argument("--seeds", type=int, default=3, help="seeds per scenario (default 3)")
+    ap.add_argument("--scenario", action="append", choices=sorted(SCENARIOS), help="only these scenarios")
+    ap.add_argument("--jobs", type=int, default=2, help="parallel simulations/replays (default 2, the machine's cores)")
+    ap.add_argument("--oracle-window-s", type=float, default=ORACLE_WINDOW_S, help="the floor oracle's fix window")
+    ap.add_argument("--out", type=Path, default=OUT_DIR / "registration.json")
+    ap.add_argument("--work-dir", type=Path, default=OUT_DIR / "registration-sessions")
+    args = ap.parse_args(argv)
+
+    seeds = list(range(1, 2 if args.quick else args.seeds + 1))
+    names = args.scenario or list(SCENARIOS)
+    args.work_dir.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+
+    jobs = [(n, s, str(args.work_dir / f"{n}-{s}.jsonl")) for n in names for s in seeds]
+    with ProcessPoolExecutor(max_workers=args.jobs) as ex:
+        list(ex.map(_simulate_one, jobs))
+    t_sim = time.perf_counter() - t_start
+
+    errors: list[str] = []
+    have_cli = REPLAY_CLI.is_file() and shutil.which("node") is not None
+    if not have_cli:
+        errors.append(f"replay CLI {REPLAY_CLI.relative_to(REPO)} (or node) not found: estimators not run")
+    replays: dict[tuple[str, int, str], dict[str, Any]] = {}
+    if have_cli:
+        tasks = [(n, s, e) for n in names for s in seeds for e in ESTIMATORS]
+        with ThreadPoolExecutor(max_workers=args.jobs) as ex:
+            futs = {t: ex.submit(_replay_one, args.work_dir / f"{t[0]}-{t[1]}.jsonl", t[2],
+                                 args.work_dir / f"{t[0]}-{t[1]}.{t[2]}.jsonl") for t in tasks}
+            for t, fut in futs.items():
+                replays[t] = fut.result()
+    t_replay = time.perf_counter() - t_start - t_sim
+
+    results: dict[str, Any] = {"seeds": seeds, "oracle_window_s": args.oracle_window_s, "scenarios": {}}
+    assumptions: dict[str, dict[str, Any]] = {}
+    for n in names:
+        per: dict[str, list[dict[str, Any]]] = {e: [] for e in (*ESTIMATORS, FLOOR)}
+        sc_err: dict[str, str] = {}
+        for s in seeds:
+            session = load_session(args.work_dir / f"{n}-{s}.jsonl")
+            assumptions.setdefault(n, session.meta.get("assumptions", {}))
+            per[FLOOR].append(score(session, oracle_estimates(session, args.oracle_window_s)))
+            for e in ESTIMATORS:
+                rp = replays.get((n, s, e))
+                if rp is None:
+                    sc_err[e] = "no replay CLI"
+                    continue
+                if rp["rc"] != 0:
+                    msg = f"{n} seed {s} {e}: replay exit {rp['rc']}: {rp['stderr'].strip()[-300:]}"
+                    errors.append(msg)
+                    sc_err[e] = f"replay failed (exit {rp['rc']})"
+                    continue
+                try:
+                    est = load_estimates(args.work_dir / f"{n}-{s}.{e}.jsonl", session)
+                except (ScoringInputError, OSError, ValueError, KeyError) as exc:
+                    errors.append(f"{n} seed {s} {e}: {exc}")
+                    sc_err[e] = "unreadable output"
+                    continue
+                fig = score(session, est)
+                fig["replay_wall_s"] = rp["wall_s"]
+                per[e].append(fig)
+        figs = {e: _pool(v) for e, v in per.items() if v and e not in sc_err}
+        for e in ESTIMATORS:
+            if e in figs:
+                figs[e]["replay_wall_s_per_seed"] = [x["replay_wall_s"] for x in per[e]]
+        sc: dict[str, Any] = {"seeds": len(seeds), "figures": figs, "errors": sc_err}
+        if "campata" in figs and "paper" in figs:
+            cp, pp = figs["campata"]["hologram_3d_cm"], figs["paper"]["hologram_3d_cm"]
+            sc["ratio_campata_over_paper"] = {
+                k: (None if cp[k] is None or not pp[k] else cp[k] / pp[k]) for k in ("p50", "p95", "max")
+            }
+        if "campata" in figs and figs[FLOOR]["hologram_3d_cm"]["p95"]:
+            c95 = figs["campata"]["hologram_3d_cm"]["p95"]
+            sc["ratio_campata_over_floor_p95"] = None if c95 is None else c95 / figs[FLOOR]["hologram_3d_cm"]["p95"]
+        sc["targets"] = targets(n, figs)
+        results["scenarios"][n] = sc
+
+    results["assumptions"] = assumptions
+    results["wall_s"] = {"simulate": t_sim, "replay": t_replay, "total": time.perf_counter() - t_start}
+    results["errors"] = errors
+    print_assumptions(assumptions)
+    print_table(results)
+    print(f"wall time: simulate {t_sim:.0f} s, replay {t_replay:.0f} s, total {results['wall_s']['total']:.0f} s "
+          f"({len(names)} scenarios x {len(seeds)} seeds, {args.jobs} jobs)")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    with open(args.out, "w", encoding="utf-8") as f:
+        json.dump(results, f, indent=1)
+    print(f"figures written to {os.path.relpath(args.out, Path.cwd())}")
+    for e in errors:
+        print(f"error: {e}", file=sys.stderr)
+    return 1 if errors else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,113 @@
+"""The floor of the registration benchmark: an oracle that knows the true heading and sees only the
+fixes' own errors.
+
+Definition (per XR frame at time t, window W = ``window_s``, default :data:`ORACLE_WINDOW_S`):
+- orientation: the true viewer orientation (so heading error 0; the hologram error is then the
+  position error);
+- position, while usable fixes are in the window: true position(t) + the weighted mean of the
+  position errors of the usable fixes that have *arrived* by t and whose *epochs* lie in
+  [t - W, t]; each fix's error is taken against the true position at its epoch (latency matched
+  exactly). Weights 1/hAcc^2 horizontally and 1/vAcc^2 vertically. Usable: fix type "fixed" with a
+  finite hAcc and an error not above 5 x hAcc (a wrongly fixed solution is recognised with
+  certainty: the best any estimator could do with a VIO consistency check);
+- position, with no usable fix in the window (under the deck): dead reckoning from the last
+  oracle position with the VIO displacement rotated into ENU by the true XR->ENU rotation (so only
+  the VIO's translational drift adds up);
+- registered from the first usable fix's arrival; mode "rtk" with fixes in the window, else
+  "vio-only".
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bench.registration_scoring import Estimates, Session, smooth_transforms, xr_to_world
+
+ORACLE_WINDOW_S = 30.0
+LIE_FACTOR = 5.0
+
+
+def oracle_estimates(session: Session, window_s: float = ORACLE_WINDOW_S) -> Estimates:
+    n = len(session.t)
+    fx = session.fixes
+    p = np.full((n, 3), np.nan)
+    r = np.full((n, 3, 3), np.nan)
+    modes = ["uninitialized"] * n
+    if not fx:
+        return Estimates(session.t, np.zeros(n, bool), p, r, modes, np.full(n, np.nan), np.full(n, np.nan))
+
+    truth_at_epoch = np.column_stack([np.interp(fx["t_epoch"], session.t, session.p_true[:, i]) for i in range(3)])
+    err = fx["p"] - truth_at_epoch
+    hacc, vacc = fx["hacc"], fx["vacc"]
+    usable = (fx["fix"] == "fixed") & np.isfinite(hacc) & (hacc > 0) & np.all(np.isfinite(err), axis=1)
+    usable &= np.hypot(err[:, 0], err[:, 1]) <= LIE_FACTOR * np.where(np.isfinite(hacc), hacc, 0.0)
+    vacc_ok = np.where(np.isfinite(vacc) & (vacc > 0), vacc, 2.0 * np.where(np.isfinite(hacc), hacc, 1.0))
+    wh = np.where(usable, 1.0 / np.where(usable, hacc, 1.0) ** 2, 0.0)
+    wv = np.where(usable, 1.0 / vacc_ok**2, 0.0)
+    ch = np.concatenate([[0.0], np.cumsum(wh)])
+    cv = np.concatenate([[0.0], np.cumsum(wv)])
+    ce = np.vstack([np.zeros(2), np.cumsum(wh[:, None] * err[:, :2], axis=0)])
+    cu = np.concatenate([[0.0], np.cumsum(wv * err[:, 2])])
+
+    i1 = np.searchsorted(fx["t"], session.t, side="right")
+    i0 = np.searchsorted(fx["t_epoch"], session.t - window_s, side="left")
+    i0 = np.minimum(i0, i1)
+    sw_h = ch[i1] - ch[i0]
+    sw_v = cv[i1] - cv[i0]
+    have = sw_h > 0
+    mean_e = np.zeros((n, 3))
+    mean_e[have, :2] = (ce[i1[have]] - ce[i0[have]]) / sw_h[have, None]
+    hv = have & (sw_v > 0)
+    mean_e[hv, 2] = (cu[i1[hv]] - cu[i0[hv]]) / sw_v[hv]
+
+    g_r, g_t = xr_to_world(session.p_true, session.r_true, session.p_xr, session.r_xr)
+    g_r, _ = smooth_transforms(g_r, g_t, session.segment, ~session.emulated)
+
+    registered = np.zeros(n, dtype=bool)
+    started = False
+    for k in range(n):
+        if have[k]:
+            p[k] = session.p_true[k] + mean_e[k]
+            started = True
+            modes[k] = "rtk"
+        elif started:
+            same = session.segment[k] == session.segment[k - 1] and not (session.emulated[k] or session.emulated[k - 1])
+            if same:
+                p[k] = p[k - 1] + g_r[k] @ (session.p_xr[k] - session.p_xr[k - 1])
+            else:
+                p[k] = p[k - 1] + (session.p_true[k] - session.p_true[k - 1])
+            modes[k] = "vio-only"
+        if started:
+            r[k] = session.r_true[k]
+            registered[k] = True
+    sigma = np.where(have, 1.0 / np.sqrt(np.where(have, sw_h, 1.0)), np.nan)
+    return Estimates(session.t, registered, p, r, modes, sigma, np.where(registered, 0.0, np.nan))
+
+
+def estimates_to_lines(session: Session, est: Estimates) -> list[dict]:
+    """The estimates in the replay CLI's output format (for writing, or to exercise the parser)."""
+    from campata.sim.rotations import quat_from_matrix
+    from bench.registration_scoring import to_frame_rotation
+
+    out = []
+    ok = np.all(np.isfinite(est.p), axis=1)
+    lat = np.full(len(est.t), np.nan)
+    lon = np.full(len(est.t), np.nan)
+    alt = np.full(len(est.t), np.nan)
+    q = np.full((len(est.t), 4), np.nan)
+    if ok.any():
+        la, lo, h = session.frame.to_geodetic(est.p[ok])
+        lat[ok], lon[ok], alt[ok] = la, lo, h - session.geoid_undulation_m
+        # Scoring-frame rotation -> ENU at the estimated position.
+        r_local = np.transpose(to_frame_rotation(session.frame, la, lo, np.repeat(np.eye(3)[None], ok.sum(), 0)), (0, 2, 1))
+        q[ok] = quat_from_matrix(r_local @ est.r[ok])
+    for k in range(len(est.t)):
+        if ok[k]:
+            out.append({"t": float(est.t[k]), "lat": float(lat[k]), "lon": float(lon[k]), "alt": float(alt[k]),
+                        "q": dict(zip("xyzw", map(float, q[k]))), "mode": est.mode[k],
+                        "sigma_pos_m": None if not np.isfinite(est.sigma_pos_m[k]) else float(est.sigma_pos_m[k]),
+                        "sigma_heading_deg": 0.0, "status": "green"})
+        else:
+            out.append({"t": float(est.t[k]), "lat": None, "lon": None, "alt": None, "q": None, "mode": est.mode[k],
+                        "sigma_pos_m": None, "sigma_heading_deg": None, "status": "red"})
+    return out
