@@ -58,8 +58,10 @@ export interface CampataOptions {
   outlierFloor_m: number;
   /** Cauchy loss scale, in sigmas. Default 3. */
   cauchyScale: number;
-  /** Consistent held-back fixes needed to re-anchor (after an outage, or when the track disagrees). Default 4. */
+  /** Consistent held-back fixes needed to re-anchor after an outage. Default 4. */
   reanchorFixes: number;
+  /** Fixes refused by the residual gate re-anchor only when they agree with each other for this long, seconds (longer than a multipath episode). Default 30. */
+  reanchorPersist_s: number;
   /** No usable fix for this long: VIO-only mode, seconds. Default 2.5. */
   outageTimeout_s: number;
   /** Heading sigma at which the first registration is declared, degrees. Default 0.6. */
@@ -84,8 +86,10 @@ export interface CampataOptions {
   resetJump_m: number;
   /** An XR yaw jump larger than this between consecutive frames (< 0.1 s apart) is a reset, degrees. Default 45. */
   resetYaw_deg: number;
-  /** Re-origin the ENU frame when the device is farther than this from it, metres. Default 1000. */
-  reoriginDistance_m: number;
+  /** Position uncertainty of a bridged reset, metres. Default 0.05. */
+  bridgeSigma_m: number;
+  /** Yaw uncertainty of a bridged reset, degrees. Default 0.3. */
+  bridgeYawSigma_deg: number;
 }
 
 export const CAMPATA_DEFAULTS: Readonly<CampataOptions> = Object.freeze({
@@ -107,6 +111,7 @@ export const CAMPATA_DEFAULTS: Readonly<CampataOptions> = Object.freeze({
   outlierFloor_m: 0.05,
   cauchyScale: 3,
   reanchorFixes: 4,
+  reanchorPersist_s: 30,
   outageTimeout_s: 2.5,
   registerHeadingSigma_deg: 0.6,
   minBaseline_m: 2.5,
@@ -119,7 +124,8 @@ export const CAMPATA_DEFAULTS: Readonly<CampataOptions> = Object.freeze({
   blendLever_m: 10,
   resetJump_m: 0.75,
   resetYaw_deg: 45,
-  reoriginDistance_m: 1000,
+  bridgeSigma_m: 0.05,
+  bridgeYawSigma_deg: 0.3,
 });
 
 type FixState = 'accepted' | 'pending' | 'outlier';
@@ -135,6 +141,8 @@ interface WindowFix {
   hacc: number;
   vacc: number;
   state: FixState;
+  /** Held back by the residual gate (a suspected lie), not merely after an outage. */
+  suspect: boolean;
   robust: number;
   /** Variance added by bridged resets since this fix, m^2. */
   bridgeVar: number;
@@ -220,7 +228,7 @@ export class CampataRegistration implements RegistrationEstimator {
     if (this.pendingResetBridge && prev) {
       this.bridge(prev, r, this.pendingResetBridge.transform);
       this.pendingResetBridge = null;
-    } else if (prev && r.t - prev.t < 0.1) {
+    } else if (prev && r.t - prev.t < 0.1 && !r.emulated_position && !prev.emulated_position) {
       // A discontinuity with no reset record: the runtime re-localised without telling.
       const jump = Math.hypot(r.position.x - prev.position.x, r.position.y - prev.position.y, r.position.z - prev.position.z);
       const dyaw = Math.abs(wrapPi(viewerYawInXr_rad(r.orientation) - viewerYawInXr_rad(prev.orientation)));
@@ -228,7 +236,11 @@ export class CampataRegistration implements RegistrationEstimator {
     }
     this.lastXrT = r.t;
     this.lastXr = r;
-    this.track.push(r.t, r.position.x, r.position.y, r.position.z);
+    // While tracking is lost the runtime holds the position (emulatedPosition): not a VIO measurement.
+    if (!r.emulated_position) {
+      this.track.push(r.t, r.position.x, r.position.y, r.position.z);
+      this.lastGood = r;
+    }
     this.updateMode(r.t);
     this.blend(r);
     return ACCEPTED;
@@ -258,11 +270,24 @@ export class CampataRegistration implements RegistrationEstimator {
       dy = -t[1]!;
       dz = -t[2]!;
     } else {
+      // The orientation stays tracked (IMU) while the position is lost: the yaw bridge is exact; the
+      // old position is extrapolated from the last tracked one at the walking velocity before the loss.
       phi = wrapPi(viewerYawInXr_rad(firstNew.orientation) - viewerYawInXr_rad(prevOld.orientation));
       const c = Math.cos(phi), s = Math.sin(phi);
-      const ox = prevOld.position.x, oz = prevOld.position.z;
+      let ox = prevOld.position.x, oy = prevOld.position.y, oz = prevOld.position.z;
+      const good = this.lastGood;
+      if (good && firstNew.t - good.t > 0.05) {
+        const v = this.s4;
+        const back = 1;
+        if (this.track.at(good.t - back, v)) {
+          const gap = Math.min(2, firstNew.t - good.t);
+          ox = good.position.x + ((good.position.x - v[0]!) / back) * gap;
+          oy = good.position.y;
+          oz = good.position.z + ((good.position.z - v[2]!) / back) * gap;
+        }
+      }
       dx = firstNew.position.x - (c * ox + s * oz);
-      dy = firstNew.position.y - prevOld.position.y;
+      dy = firstNew.position.y - oy;
       dz = firstNew.position.z - (-s * ox + c * oz);
     }
     this.track.applyRigid(phi, dx, dy, dz);
@@ -280,12 +305,14 @@ export class CampataRegistration implements RegistrationEstimator {
     if (this.solution && this.target) {
       this.solution = { ...this.solution, yaw_rad: this.target.yaw, tx: this.target.tx, ty: this.target.ty, tz: this.target.tz };
     }
-    // A bridge is good to about a centimetre and a fraction of a degree: old fixes count for less.
-    for (const f of this.window) {
-      const lever = Math.hypot(f.a[0]! - (this.lastXr ? this.lastXr.position.x : 0), f.a[1]! + (this.lastXr ? this.lastXr.position.z : 0));
-      f.bridgeVar += 0.01 * 0.01 + (Number.isFinite(lever) ? (lever * 0.2 * DEG) ** 2 : 0);
-    }
     this.refreshVio();
+    // A bridge over lost tracking is good to a few centimetres and a fraction of a degree, and the
+    // new tracking session drifts afresh: fixes from before it count for less.
+    const here = levelOfXr(firstNew.position.x, firstNew.position.y, firstNew.position.z, [0, 0, 0]);
+    for (const f of this.window) {
+      const lever = Math.hypot(f.a[0]! - here[0]!, f.a[1]! - here[1]!);
+      f.bridgeVar += this.options.bridgeSigma_m ** 2 + (Number.isFinite(lever) ? (lever * this.options.bridgeYawSigma_deg * DEG) ** 2 : 0);
+    }
   }
 
   // ---------------------------------------------------------------- fixes
@@ -326,6 +353,7 @@ export class CampataRegistration implements RegistrationEstimator {
       hacc: Math.max(hacc, 0.005),
       vacc: Math.max(vacc, 0.008),
       state: 'accepted',
+      suspect: false,
       robust: 1,
       bridgeVar: 0,
       a: [Number.NaN, Number.NaN, Number.NaN],
@@ -346,6 +374,7 @@ export class CampataRegistration implements RegistrationEstimator {
       const afterOutage = sPred > 0.1;
       if (res > gate || afterOutage) {
         f.state = 'pending';
+        f.suspect = res > gate;
         verdict = rejected(res > gate ? 'residual-outlier' : 'pending', `residual ${res.toFixed(3)} m against the VIO-predicted track (gate ${gate.toFixed(3)} m)`);
       }
     }
@@ -405,6 +434,8 @@ export class CampataRegistration implements RegistrationEstimator {
       pend.push(f);
     }
     if (pend.length < o.reanchorFixes) return false;
+    const suspect = pend.some((f) => f.suspect);
+    if (suspect && pend[0]!.tArrival - pend[pend.length - 1]!.tArrival < o.reanchorPersist_s) return false;
     const c = Math.cos(sol.yaw), s = Math.sin(sol.yaw);
     const tx: number[] = [], ty: number[] = [];
     for (const f of pend) {
@@ -679,6 +710,7 @@ export class CampataRegistration implements RegistrationEstimator {
     sh.tz += mz;
   }
   private prevBlendT: number | null = null;
+  private lastGood: XrRecord | null = null;
 
   output(): RegistrationOutput {
     const xr = this.lastXr;
