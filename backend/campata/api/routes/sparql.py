@@ -24,16 +24,15 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
-from typing import Annotated
 from urllib.parse import parse_qsl
 
 import mimeparse
 import pyoxigraph
-from fastapi import APIRouter, Depends, HTTPException, Request, status
+from fastapi import APIRouter, HTTPException, Request, status
 from fastapi.responses import Response
 from starlette.concurrency import run_in_threadpool
 
-from campata.auth.dependencies import ViewerUser
+from campata.api.deps import GraphDep, SettingsDep, ViewerUser
 from campata.config import Settings
 from campata.stores.graph.base import (
     GraphStore,
@@ -274,21 +273,6 @@ async def _protocol_request(request: Request) -> ProtocolRequest:
     )
 
 
-# ---- dependencies -------------------------------------------------------------------------------
-
-
-def _settings(request: Request) -> Settings:
-    return request.app.state.settings
-
-
-def _graph(request: Request) -> GraphStore:
-    return request.app.state.platform.graph
-
-
-SettingsDep = Annotated[Settings, Depends(_settings)]
-GraphDep = Annotated[GraphStore, Depends(_graph)]
-
-
 # ---- answers ------------------------------------------------------------------------------------
 
 
@@ -399,8 +383,12 @@ async def read_sparql(request: Request, user: ViewerUser, graph: GraphDep, setti
             status.HTTP_503_SERVICE_UNAVAILABLE,
             detail=f"the query ran past the time limit of {timeout_s:g} s: narrow it or add a LIMIT",
         ) from None
-    except GraphStoreError as error:
-        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, detail=f"graph store unavailable: {error}") from None
+    except GraphStoreError:
+        raise HTTPException(
+            status.HTTP_503_SERVICE_UNAVAILABLE,
+            detail="the graph store is unavailable; try again shortly",
+            headers={"Retry-After": "5"},
+        ) from None
 
     if form is None:  # the store accepted text whose form we could not read: answer what it ran
         form = result.form
