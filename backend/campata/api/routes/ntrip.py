@@ -1,3 +1,228 @@
-from fastapi import APIRouter
+"""NTRIP corrections relay: the page's way to a caster.
+
+- ``GET /api/ntrip/sourcetable?caster=host:port`` lists a caster's mountpoints (viewer role).
+- ``WebSocket /api/ntrip/stream`` (inspector role) relays one mountpoint's RTCM 3 to the page.
+
+WebSocket protocol. Browsers cannot set headers on a WebSocket, so the API token travels as a
+``Sec-WebSocket-Protocol`` value ``bearer.<token>`` next to ``campata.ntrip.v1`` (the protocol the
+server selects), or as ``?token=``. The caster address, mountpoint and credentials come in the
+first text message, never in the URL (URLs end up in access logs)::
+
+    {"caster": "host:port", "mountpoint": "MOUNT", "username": "...", "password": "...",
+     "version": 2, "tls": false, "gga": "$GNGGA,..."}
+
+The server answers ``{"type": "status", "state": "streaming", ...}`` and then sends each CRC-checked
+RTCM 3 frame as one binary message, unchanged. The page may send ``{"type": "gga", "sentence":
+"$GNGGA,..."}`` at any time (virtual reference station casters need the rover position). On a
+failure the server sends ``{"type": "error", "code": ..., "message": ...}`` and closes: codes
+``unauthorized``, ``forbidden``, ``bad-request``, ``caster-unreachable``, ``caster-unauthorized``,
+``mountpoint-unknown``, ``caster-protocol``, ``caster-disconnected``.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import logging
+from typing import Annotated, Literal
+
+from fastapi import APIRouter, HTTPException, Query, WebSocket, WebSocketDisconnect, status
+from pydantic import BaseModel, Field, ValidationError
+
+from campata.auth.dependencies import ViewerUser, get_auth_store
+from campata.auth.roles import Role
+from campata.auth.store import InvalidTokenError, User
+from campata.ntrip import (
+    Caster,
+    Credentials,
+    NtripError,
+    NtripStream,
+    fetch_sourcetable,
+    open_stream,
+    parse_caster,
+)
+
+log = logging.getLogger(__name__)
 
 router = APIRouter(prefix="/api/ntrip", tags=["ntrip"])
+
+SUBPROTOCOL = "campata.ntrip.v1"
+TOKEN_SUBPROTOCOL_PREFIX = "bearer."
+FIRST_MESSAGE_TIMEOUT_S = 10.0
+"""Close codes (RFC 6455 §7.4.2: 4000-4999 are for applications)."""
+CLOSE_UNAUTHORIZED = 4401
+CLOSE_FORBIDDEN = 4403
+CLOSE_BAD_REQUEST = 4400
+CLOSE_CASTER_ERROR = 4502
+
+
+class StreamPublic(BaseModel):
+    mountpoint: str
+    identifier: str
+    format: str
+    format_details: str
+    nav_system: str
+    network: str
+    country: str
+    latitude: float | None
+    longitude: float | None
+    nmea: bool = Field(description="The caster wants the rover's GGA sentence")
+    authentication: str
+    fee: bool
+    bitrate: int | None
+
+
+class SourceTablePublic(BaseModel):
+    caster: str
+    complete: bool
+    streams: list[StreamPublic]
+
+
+class NtripStreamRequest(BaseModel):
+    """First WebSocket message: which caster and mountpoint, with what credentials."""
+
+    caster: str = Field(min_length=1, max_length=300, description="host:port")
+    mountpoint: str = Field(min_length=1, max_length=100)
+    username: str | None = Field(default=None, max_length=200)
+    password: str | None = Field(default=None, max_length=200)
+    version: Literal[1, 2] = 2
+    tls: bool = False
+    gga: str | None = Field(default=None, max_length=200)
+
+
+def _caster_or_422(text: str, tls: bool = False) -> Caster:
+    try:
+        return parse_caster(text, tls=tls)
+    except ValueError as error:
+        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, detail=f"caster: {error}") from None
+
+
+@router.get("/sourcetable", response_model=SourceTablePublic)
+async def read_sourcetable(
+    user: ViewerUser,
+    caster: Annotated[str, Query(description="host:port of the NTRIP caster", max_length=300)],
+    version: Annotated[int, Query(ge=1, le=2, description="NTRIP version, 1 or 2")] = 2,
+    tls: bool = False,
+) -> SourceTablePublic:
+    """The mountpoints a caster offers (its NTRIP source table)."""
+    target = _caster_or_422(caster, tls)
+    try:
+        table = await fetch_sourcetable(target, version=1 if version == 1 else 2)
+    except NtripError as error:
+        raise HTTPException(status.HTTP_502_BAD_GATEWAY, detail=str(error)) from None
+    return SourceTablePublic(
+        caster=str(target),
+        complete=table.complete,
+        streams=[
+            StreamPublic(
+                mountpoint=s.mountpoint, identifier=s.identifier, format=s.format, format_details=s.format_details,
+                nav_system=s.nav_system, network=s.network, country=s.country, latitude=s.latitude,
+                longitude=s.longitude, nmea=s.nmea, authentication=s.authentication, fee=s.fee, bitrate=s.bitrate,
+            )
+            for s in table.streams
+        ],
+    )
+
+
+def _offered_token(websocket: WebSocket) -> str | None:
+    for value in websocket.scope.get("subprotocols", []):
+        if value.startswith(TOKEN_SUBPROTOCOL_PREFIX):
+            return value[len(TOKEN_SUBPROTOCOL_PREFIX):]
+    return websocket.query_params.get("token")
+
+
+async def _fail(websocket: WebSocket, code: str, message: str, close_code: int) -> None:
+    with contextlib.suppress(RuntimeError, WebSocketDisconnect):
+        await websocket.send_text(json.dumps({"type": "error", "code": code, "message": message}))
+        await websocket.close(code=close_code, reason=code)
+
+
+def _authenticate(websocket: WebSocket, token: str | None) -> User | str:
+    """The user, or the error code to answer with."""
+    if not token:
+        return "unauthorized"
+    try:
+        user = get_auth_store(websocket).authenticate(token)  # type: ignore[arg-type]
+    except InvalidTokenError:
+        return "unauthorized"
+    return user if user.allows(Role.INSPECTOR) else "forbidden"
+
+
+@router.websocket("/stream")
+async def stream_corrections(websocket: WebSocket) -> None:
+    """Relays RTCM 3 frames from an NTRIP caster mountpoint to the page (protocol: module docstring)."""
+    offered = websocket.scope.get("subprotocols", [])
+    await websocket.accept(subprotocol=SUBPROTOCOL if SUBPROTOCOL in offered else None)
+    user = _authenticate(websocket, _offered_token(websocket))
+    if user == "unauthorized":
+        await _fail(websocket, "unauthorized", "this needs an API token (Sec-WebSocket-Protocol 'bearer.<token>')",
+                    CLOSE_UNAUTHORIZED)
+        return
+    if user == "forbidden":
+        await _fail(websocket, "forbidden", "corrections need the inspector role or above", CLOSE_FORBIDDEN)
+        return
+    try:
+        first = await asyncio.wait_for(websocket.receive_text(), FIRST_MESSAGE_TIMEOUT_S)
+        request = NtripStreamRequest.model_validate_json(first)
+        caster = parse_caster(request.caster, tls=request.tls)
+    except TimeoutError:
+        await _fail(websocket, "bad-request", "the first message (caster, mountpoint) did not come", CLOSE_BAD_REQUEST)
+        return
+    except WebSocketDisconnect:
+        return
+    except (ValidationError, ValueError, KeyError) as error:
+        # Pydantic messages quote input values; say only which fields are wrong.
+        fields = ", ".join(str(e["loc"][0]) for e in error.errors()) if isinstance(error, ValidationError) else str(error)
+        await _fail(websocket, "bad-request", f"invalid stream request: {fields}", CLOSE_BAD_REQUEST)
+        return
+    credentials = (
+        Credentials(request.username, request.password or "") if request.username is not None else None
+    )
+    try:
+        async with open_stream(caster, request.mountpoint, credentials, version=request.version,
+                               gga=request.gga) as stream:
+            await websocket.send_text(json.dumps({
+                "type": "status", "state": "streaming", "caster": str(caster), "mountpoint": request.mountpoint,
+                "version": request.version,
+            }))
+            await _relay(websocket, stream)
+    except WebSocketDisconnect:
+        log.info("ntrip relay: the page closed the stream of %s/%s", caster, request.mountpoint)
+    except NtripError as error:
+        log.info("ntrip relay: %s", error)
+        await _fail(websocket, error.code, str(error), CLOSE_CASTER_ERROR)
+
+
+async def _relay(websocket: WebSocket, stream: NtripStream) -> None:
+    """Caster frames -> page, page GGA -> caster, until either side stops."""
+
+    async def upstream() -> None:
+        while True:
+            message = await websocket.receive()
+            if message["type"] == "websocket.disconnect":
+                raise WebSocketDisconnect(message.get("code", 1000))
+            try:
+                data = json.loads(message.get("text") or "")
+                if data.get("type") != "gga":
+                    raise ValueError("not a GGA update")
+                await stream.send_gga(str(data.get("sentence", "")))
+            except (ValueError, AttributeError):
+                await websocket.send_text(json.dumps({"type": "warning", "message": "ignored a message that is not a GGA update"}))
+
+    async def downstream() -> None:
+        async for frame in stream.frames():
+            await websocket.send_bytes(frame)
+
+    up = asyncio.create_task(upstream())
+    down = asyncio.create_task(downstream())
+    try:
+        done, _ = await asyncio.wait({up, down}, return_when=asyncio.FIRST_COMPLETED)
+        for task in done:
+            task.result()  # re-raises NtripError / WebSocketDisconnect
+    finally:
+        for task in (up, down):
+            task.cancel()
+        for task in (up, down):
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await task
