@@ -10,6 +10,7 @@ named graph (one per model, one per scene, see DESIGN.md).
 
 from __future__ import annotations
 
+import re
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from enum import Enum
@@ -25,6 +26,18 @@ class SparqlSyntaxError(ValueError):
     """The query or update text is not valid SPARQL 1.1 (maps to 400)."""
 
 
+class SparqlUpdateNotAllowedError(SparqlSyntaxError):
+    """A SPARQL Update was sent where only a query is accepted (maps to 400 at ``/sparql``)."""
+
+
+class RdfSyntaxError(ValueError):
+    """The RDF given to :meth:`GraphStore.replace_graph` is not valid in its format (maps to 400)."""
+
+
+class ResultFormatError(ValueError):
+    """The requested result format does not fit the query form, e.g. CSV for a CONSTRUCT (maps to 406)."""
+
+
 class SparqlTimeoutError(Exception):
     """The query ran past its time limit (maps to 503 with Retry-After, or 408/504 at the endpoint)."""
 
@@ -35,9 +48,17 @@ class QueryForm(str, Enum):
     CONSTRUCT = "CONSTRUCT"
     DESCRIBE = "DESCRIBE"
 
+    @property
+    def returns_graph(self) -> bool:
+        """CONSTRUCT and DESCRIBE answer with RDF triples, SELECT and ASK with solutions/a boolean."""
+        return self in (QueryForm.CONSTRUCT, QueryForm.DESCRIBE)
+
 
 class ResultFormat(str, Enum):
-    """Serialisations the store can produce; values are media types."""
+    """Serialisations the store can produce; values are media types.
+
+    SELECT and ASK answer in JSON, XML, CSV or TSV; CONSTRUCT and DESCRIBE in Turtle or N-Triples.
+    """
 
     JSON = "application/sparql-results+json"
     XML = "application/sparql-results+xml"
@@ -45,6 +66,20 @@ class ResultFormat(str, Enum):
     TSV = "text/tab-separated-values"
     TURTLE = "text/turtle"
     NTRIPLES = "application/n-triples"
+
+    @property
+    def is_graph_format(self) -> bool:
+        """True for the RDF formats used by CONSTRUCT and DESCRIBE."""
+        return self in (ResultFormat.TURTLE, ResultFormat.NTRIPLES)
+
+    @staticmethod
+    def fits(form: QueryForm, result_format: ResultFormat) -> bool:
+        """Whether ``result_format`` can carry the answer of a query of ``form``.
+
+        >>> ResultFormat.fits(QueryForm.SELECT, ResultFormat.CSV), ResultFormat.fits(QueryForm.CONSTRUCT, ResultFormat.CSV)
+        (True, False)
+        """
+        return result_format.is_graph_format == form.returns_graph
 
 
 class RdfFormat(str, Enum):
@@ -62,6 +97,9 @@ class SerializedResult:
     body: bytes
     media_type: str
     truncated: bool = False
+    """True when the answer had more than ``limit`` solutions (or triples) and only the first
+    ``limit`` are in ``body``. The SPARQL result formats have no field for it: the endpoint passes it
+    on as a response header."""
 
 
 Row = dict[str, "str | int | float | bool | None"]
@@ -85,11 +123,11 @@ class GraphStore(ABC):
         for an update; SparqlTimeoutError past ``timeout_s``; at most ``limit`` solutions/triples."""
 
     @abstractmethod
-    def select(self, query: str) -> list[Row]:
-        """Run a SELECT for internal use and return its rows as Python values."""
+    def select(self, query: str, *, timeout_s: float | None = None) -> list[Row]:
+        """Run a SELECT for internal use and return its rows as Python values (see :data:`Row`)."""
 
     @abstractmethod
-    def ask(self, query: str) -> bool:
+    def ask(self, query: str, *, timeout_s: float | None = None) -> bool:
         """Run an ASK for internal use."""
 
     @abstractmethod
@@ -99,7 +137,8 @@ class GraphStore(ABC):
     @abstractmethod
     def replace_graph(self, graph_iri: str, data: Path | BinaryIO, rdf_format: RdfFormat) -> None:
         """Replace the named graph with the given RDF (bulk loader where available).
-        All-or-nothing: a failure leaves the previous content of the graph in place."""
+        All-or-nothing: a failure leaves the previous content of the graph in place. Raises
+        RdfSyntaxError for invalid RDF, GraphStoreError when the store fails."""
 
     @abstractmethod
     def drop_graph(self, graph_iri: str) -> None:
@@ -115,3 +154,39 @@ class GraphStore(ABC):
 
     def close(self) -> None:  # noqa: B027 - optional hook
         """Release files and connections."""
+
+
+_UPDATE_KEYWORDS = frozenset({"INSERT", "DELETE", "LOAD", "CLEAR", "CREATE", "DROP", "COPY", "MOVE", "ADD", "WITH"})
+# SPARQL 1.1 Query §19.8 grammar, rules [4] Prologue, [5] BaseDecl, [6] PrefixDecl; comments per §19.6.
+_PROLOGUE = re.compile(
+    r"(?:\s+|\#[^\n]*|BASE\s*<[^>]*>|PREFIX\s+[^\s:]*:\s*<[^>]*>)*",
+    re.IGNORECASE,
+)
+_KEYWORD = re.compile(r"[A-Za-z]+")
+
+
+def query_form(text: str) -> QueryForm:
+    """The form of a SPARQL request, read from the first keyword after its prologue.
+
+    Raises :class:`SparqlUpdateNotAllowedError` for a SPARQL Update and :class:`SparqlSyntaxError`
+    when the text starts with neither. It reads no further than the first keyword: the full syntax
+    check is the store's.
+
+    >>> query_form("PREFIX bot: <https://w3id.org/bot#>  # topology\\nselect * WHERE { ?s ?p ?o }")
+    <QueryForm.SELECT: 'SELECT'>
+    >>> query_form("PREFIX : <http://example.org/> INSERT DATA { :a :b :c }")
+    Traceback (most recent call last):
+    ...
+    campata.stores.graph.base.SparqlUpdateNotAllowedError: this is a SPARQL Update (INSERT); only queries (SELECT, ASK, CONSTRUCT, DESCRIBE) are accepted here
+    """
+    rest = text[_PROLOGUE.match(text).end() :]  # type: ignore[union-attr]  # the pattern matches ""
+    word_match = _KEYWORD.match(rest)
+    word = word_match.group(0).upper() if word_match else ""
+    if word in QueryForm.__members__:
+        return QueryForm(word)
+    if word in _UPDATE_KEYWORDS:
+        raise SparqlUpdateNotAllowedError(
+            f"this is a SPARQL Update ({word}); only queries (SELECT, ASK, CONSTRUCT, DESCRIBE) are accepted here"
+        )
+    found = repr(rest[:20]) if rest.strip() else "nothing"
+    raise SparqlSyntaxError(f"not a SPARQL query: expected SELECT, ASK, CONSTRUCT or DESCRIBE, found {found}")

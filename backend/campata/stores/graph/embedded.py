@@ -1,0 +1,355 @@
+"""The embedded graph store: pyoxigraph (RocksDB) inside the platform process, the default.
+
+Services reach it through :class:`~campata.stores.graph.base.GraphStore`; ``campata serve`` opens one
+under ``settings.graph_dir``. One process at a time may open a store directory (RocksDB lock).
+
+Guarantees
+----------
+* **Union default graph.** Queries without ``GRAPH`` see every named graph
+  (pyoxigraph ``use_default_graph_as_union=True``), like ``oxigraph serve --union-default-graph``.
+* **Replace is all-or-nothing.** :meth:`EmbeddedGraphStore.replace_graph` bulk-loads the new content
+  (pyoxigraph ``bulk_load``, several times faster than ``load``). pyoxigraph has no transaction
+  spanning a bulk load and no cheap graph rename (``MOVE`` copies every quad in one in-memory
+  transaction), so the old content is first dumped to a backup file recorded in a journal beside the
+  store, then removed, then the new content is bulk-loaded. Bad RDF or a failing load puts the backup
+  back before the error is raised; a process that dies mid-way is rolled back from the journal when
+  the store is next opened. While a replace runs, queries see that graph as absent (their dataset
+  leaves it out), never half-loaded.
+* **Query time limit.** pyoxigraph's Python API has no query timeout or cancellation (oxigraph issue
+  #1926: only the Rust API and ``oxigraph serve --timeout-s`` have one). A query with ``timeout_s``
+  runs in a worker thread (pyoxigraph releases the GIL while evaluating): the caller gets
+  :class:`SparqlTimeoutError` at the deadline, always. Evaluation that produces solutions one by one
+  stops within one solution of the deadline. Evaluation that must finish a blocking step before its
+  first solution (ORDER BY, GROUP BY, aggregates over a huge join) cannot be interrupted: it runs to
+  the end of that step in its worker thread, then stops. At most ``max_query_threads`` such workers
+  run at once; past that, new timed queries wait for a free worker within their own time limit.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import tempfile
+import threading
+import time
+import uuid
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import BinaryIO, TypeVar
+
+import pyoxigraph as ox
+
+from . import _answers
+from .base import (
+    GraphStore,
+    GraphStoreError,
+    QueryForm,
+    RdfFormat,
+    RdfSyntaxError,
+    ResultFormat,
+    Row,
+    SerializedResult,
+    SparqlSyntaxError,
+    SparqlTimeoutError,
+    query_form,
+)
+
+T = TypeVar("T")
+
+_RDF_FORMATS = {RdfFormat.NTRIPLES: ox.RdfFormat.N_TRIPLES, RdfFormat.TURTLE: ox.RdfFormat.TURTLE}
+
+
+class EmbeddedGraphStore(GraphStore):
+    """pyoxigraph store at ``path`` (created if missing), or in memory when ``path`` is None."""
+
+    def __init__(self, path: Path | None, *, max_query_threads: int = 4) -> None:
+        self._path = Path(path) if path is not None else None
+        try:
+            self._store: ox.Store | None = ox.Store(str(self._path)) if self._path else ox.Store()
+        except OSError as error:
+            if "lock" in str(error).lower():
+                raise GraphStoreError(
+                    f"the graph store at {self._path} is already open in another process "
+                    "(one process at a time may write an embedded store; point the other one at a "
+                    "SPARQL endpoint or stop it)"
+                ) from error
+            raise GraphStoreError(f"cannot open the graph store at {self._path}: {error}") from error
+        self._write_lock = threading.RLock()
+        self._hidden: frozenset[str] = frozenset()
+        self._query_slots = threading.BoundedSemaphore(max_query_threads)
+        self._journal_dir = self._path.with_name(self._path.name + ".journal") if self._path else None
+        self._recover()
+
+    # ---- reads ----------------------------------------------------------------------------------
+
+    def query(
+        self,
+        query: str,
+        result_format: ResultFormat,
+        *,
+        timeout_s: float | None = None,
+        limit: int | None = None,
+    ) -> SerializedResult:
+        form = query_form(query)
+        _answers.check_format(form, result_format)
+        return self._evaluate(
+            query, lambda c: _answers.serialize(c, form, result_format), timeout_s=timeout_s, limit=limit
+        )
+
+    def select(self, query: str, *, timeout_s: float | None = None) -> list[Row]:
+        if query_form(query) is not QueryForm.SELECT:
+            raise SparqlSyntaxError("select() needs a SELECT query")
+        return self._evaluate(query, _answers.rows, timeout_s=timeout_s, limit=None)
+
+    def ask(self, query: str, *, timeout_s: float | None = None) -> bool:
+        if query_form(query) is not QueryForm.ASK:
+            raise SparqlSyntaxError("ask() needs an ASK query")
+        return self._evaluate(query, lambda c: bool(c.boolean), timeout_s=timeout_s, limit=None)
+
+    def named_graphs(self) -> list[str]:
+        hidden = self._hidden
+        return sorted(
+            g.value
+            for g in self._call(lambda store: list(store.named_graphs()))
+            if isinstance(g, ox.NamedNode) and g.value not in hidden
+        )
+
+    def triple_count(self, graph_iri: str | None = None) -> int:
+        if graph_iri is None:
+            text = "SELECT (COUNT(*) AS ?n) WHERE { GRAPH ?g { ?s ?p ?o } }"
+        else:
+            text = f"SELECT (COUNT(*) AS ?n) WHERE {{ GRAPH {_iri(graph_iri)} {{ ?s ?p ?o }} }}"
+        (row,) = self.select(text)
+        return int(row["n"] or 0)
+
+    def _evaluate(
+        self,
+        query: str,
+        finish: Callable[[_answers.Collected], T],
+        *,
+        timeout_s: float | None,
+        limit: int | None,
+    ) -> T:
+        """Evaluate, collect and ``finish`` (serialise or convert) the answer, all in one thread:
+        pyoxigraph answer objects must be used and dropped by the thread that made them."""
+        store = self._open_store()
+        dataset = self._dataset(store)
+
+        def work(cancelled: Callable[[], bool], deadline: float | None) -> T:
+            try:
+                collected = _answers.collect(
+                    store.query(query, **dataset), limit=limit, deadline=deadline, cancelled=cancelled
+                )
+            except SyntaxError as error:
+                raise SparqlSyntaxError(str(error)) from None
+            except OSError as error:
+                raise GraphStoreError(f"the graph store failed: {error}") from None
+            return finish(collected)
+
+        return self._with_deadline(work, timeout_s)
+
+    def _dataset(self, store: ox.Store) -> dict[str, object]:
+        """Query options: the union default graph, minus graphs being replaced right now."""
+        hidden = self._hidden
+        if not hidden:
+            return {"use_default_graph_as_union": True}
+        visible = [g for g in store.named_graphs() if not (isinstance(g, ox.NamedNode) and g.value in hidden)]
+        return {"default_graph": [ox.DefaultGraph(), *visible], "named_graphs": visible}
+
+    def _with_deadline(self, work: Callable[[Callable[[], bool], float | None], T], timeout_s: float | None) -> T:
+        """Run ``work(cancelled, deadline)``; past ``timeout_s`` raise SparqlTimeoutError (see module doc)."""
+        if timeout_s is None:
+            return work(lambda: False, None)
+        deadline = time.monotonic() + timeout_s
+        if not self._query_slots.acquire(timeout=max(timeout_s, 0.0)):
+            raise SparqlTimeoutError("the query ran past its time limit waiting for a query worker")
+        outcome: dict[str, object] = {}
+        done = threading.Event()
+        cancel = threading.Event()
+
+        def target() -> None:
+            try:
+                outcome["value"] = work(cancel.is_set, deadline)
+            except BaseException as error:  # noqa: BLE001 - handed to the calling thread
+                outcome["error"] = _without_tracebacks(error)
+            finally:
+                self._query_slots.release()
+                done.set()
+
+        threading.Thread(target=target, name="campata-graph-query", daemon=True).start()
+        if not done.wait(max(deadline - time.monotonic(), 0.0)):
+            cancel.set()
+            raise SparqlTimeoutError(f"the query ran past its time limit of {timeout_s:g} s")
+        if "error" in outcome:
+            raise outcome["error"]  # type: ignore[misc]
+        return outcome["value"]  # type: ignore[return-value]
+
+    # ---- writes ---------------------------------------------------------------------------------
+
+    def update(self, update: str) -> None:
+        with self._write_lock:
+            try:
+                self._open_store().update(update)
+            except SyntaxError as error:
+                raise SparqlSyntaxError(str(error)) from None
+            except OSError as error:
+                raise GraphStoreError(f"the graph store failed: {error}") from error
+
+    def replace_graph(self, graph_iri: str, data: Path | BinaryIO, rdf_format: RdfFormat) -> None:
+        graph = _named_node(graph_iri)
+        ox_format = _RDF_FORMATS[RdfFormat(rdf_format)]
+        store = self._open_store()
+        with self._write_lock, self._hiding(graph_iri), self._journal(store, graph):
+            try:
+                store.remove_graph(graph)
+                store.add_graph(graph)  # a graph replaced by empty content still exists, as over HTTP
+                if isinstance(data, (str, os.PathLike)):
+                    store.bulk_load(path=os.fspath(data), format=ox_format, to_graph=graph)
+                else:
+                    store.bulk_load(data, format=ox_format, to_graph=graph)
+            except (SyntaxError, ValueError) as error:
+                raise RdfSyntaxError(f"invalid {ox_format.name} for graph <{graph_iri}>: {error}") from None
+            except OSError as error:
+                raise GraphStoreError(f"loading graph <{graph_iri}> failed: {error}") from error
+
+    def drop_graph(self, graph_iri: str) -> None:
+        graph = _named_node(graph_iri)
+        with self._write_lock:
+            self._call(lambda store: store.remove_graph(graph))
+
+    # ---- replace machinery ----------------------------------------------------------------------
+
+    @contextlib.contextmanager
+    def _hiding(self, graph_iri: str) -> Iterator[None]:
+        self._hidden = self._hidden | {graph_iri}
+        try:
+            yield
+        finally:
+            self._hidden = self._hidden - {graph_iri}
+
+    @contextlib.contextmanager
+    def _journal(self, store: ox.Store, graph: ox.NamedNode) -> Iterator[None]:
+        """Back up ``graph`` (when it exists) around a replace; put the backup back if the replace
+        fails. For a store on disk the replace is recorded in the journal first, so that
+        :meth:`_recover` rolls it back after a crash; the record goes once the outcome is durable."""
+        exists = store.contains_named_graph(graph)
+        with contextlib.ExitStack() as cleanup:
+            if self._journal_dir is None:
+                tmp = Path(cleanup.enter_context(tempfile.TemporaryDirectory(prefix="campata-graph-backup-")))
+                entry, backup = None, tmp / "backup.nt"
+            else:
+                self._journal_dir.mkdir(parents=True, exist_ok=True)
+                entry_id = uuid.uuid4().hex
+                entry, backup = self._journal_dir / f"{entry_id}.json", self._journal_dir / f"{entry_id}.nt"
+            if not exists:
+                backup = None
+            if backup is not None:
+                store.dump(str(backup), ox.RdfFormat.N_TRIPLES, from_graph=graph)
+            if entry is not None:
+                if backup is not None:
+                    _fsync_file(backup)
+                _write_durably(entry, json.dumps({"graph": graph.value, "backup": backup.name if backup else None}))
+            try:
+                yield
+                store.flush()
+            except BaseException:
+                self._restore(store, graph, backup)  # if this fails too, the journal entry stays
+                _forget(entry, backup)
+                raise
+            _forget(entry, backup)
+
+    def _restore(self, store: ox.Store, graph: ox.NamedNode, backup: Path | None) -> None:
+        store.remove_graph(graph)
+        if backup is not None:
+            store.bulk_load(path=str(backup), format=ox.RdfFormat.N_TRIPLES, to_graph=graph)
+        store.flush()
+
+    def _recover(self) -> None:
+        """Roll back every replace the journal says was interrupted (the process died mid-way)."""
+        if self._journal_dir is None or not self._journal_dir.is_dir():
+            return
+        store = self._open_store()
+        for entry in sorted(self._journal_dir.glob("*.json")):
+            try:
+                record = json.loads(entry.read_text())
+            except (OSError, ValueError):
+                entry.unlink(missing_ok=True)  # torn write: the replace had not started
+                continue
+            backup = self._journal_dir / record["backup"] if record.get("backup") else None
+            self._restore(store, ox.NamedNode(record["graph"]), backup if backup and backup.exists() else None)
+            entry.unlink()
+        for leftover in self._journal_dir.glob("*.nt"):
+            if not leftover.with_suffix(".json").exists():
+                leftover.unlink()
+
+    # ---- plumbing -------------------------------------------------------------------------------
+
+    def _open_store(self) -> ox.Store:
+        if self._store is None:
+            raise GraphStoreError("the graph store is closed")
+        return self._store
+
+    def _call(self, action: Callable[[ox.Store], T]) -> T:
+        try:
+            return action(self._open_store())
+        except OSError as error:
+            raise GraphStoreError(f"the graph store failed: {error}") from error
+
+    def close(self) -> None:
+        """Flush and release the store (and its directory lock once no query thread still holds it)."""
+        store, self._store = self._store, None
+        if store is not None and self._path is not None:
+            with contextlib.suppress(OSError):
+                store.flush()
+
+
+def _named_node(iri: str) -> ox.NamedNode:
+    try:
+        return ox.NamedNode(iri)
+    except ValueError as error:
+        raise ValueError(f"not a valid graph IRI: {iri!r} ({error})") from None
+
+
+def _iri(iri: str) -> str:
+    """``<iri>`` for SPARQL text, validated by pyoxigraph so it cannot break out of the brackets."""
+    return str(_named_node(iri))
+
+
+def _without_tracebacks(error: BaseException) -> BaseException:
+    """Drop the tracebacks of ``error`` and its chain: their frames hold pyoxigraph iterators, which
+    must be released by the worker thread, not by whichever thread frees the exception later."""
+    seen: set[int] = set()
+    link: BaseException | None = error
+    while link is not None and id(link) not in seen:
+        seen.add(id(link))
+        link.__traceback__ = None
+        link = link.__cause__ or link.__context__
+    return error
+
+
+def _forget(entry: Path | None, backup: Path | None) -> None:
+    """Remove a settled journal entry: the record first, so a crash in between leaves no rollback."""
+    if entry is not None:
+        entry.unlink(missing_ok=True)
+        if backup is not None:
+            backup.unlink(missing_ok=True)
+
+
+def _fsync_file(path: Path) -> None:
+    with open(path, "rb") as f:
+        os.fsync(f.fileno())
+
+
+def _write_durably(path: Path, text: str) -> None:
+    tmp = path.with_suffix(".tmp")
+    with open(tmp, "w", encoding="utf-8") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    fd = os.open(path.parent, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)

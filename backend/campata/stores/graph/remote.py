@@ -1,0 +1,276 @@
+"""The remote graph store: any SPARQL 1.1 Query, Update and Graph Store HTTP Protocol endpoint.
+
+Used when one machine is outgrown (Oxigraph server, Fuseki, GraphDB, QLever, Neptune...); tested
+against ``oxigraph serve --union-default-graph``. The server must answer queries over the union of
+its named graphs by default, as the embedded store does (Oxigraph: ``--union-default-graph``;
+Fuseki: ``tdb2:unionDefaultGraph true``; GraphDB and Neptune do it by default).
+
+Protocol use: queries are POSTed form-encoded (SPARQL 1.1 Protocol §2.1.2) asking for SPARQL JSON
+results or N-Triples; updates are POSTed as ``application/sparql-update`` (§2.2.2); a graph is
+replaced with ``PUT ?graph=<iri>`` streaming the file and removed with ``DELETE ?graph=<iri>``
+(Graph Store HTTP Protocol §5.3, §5.4). Answers are parsed by pyoxigraph as they stream in, cut at
+``limit`` and re-serialised by the same code as the embedded store's, so both answer alike.
+
+Errors: HTTP 400 is :class:`SparqlSyntaxError` (or :class:`RdfSyntaxError` for a graph upload);
+connection failures and 5xx are :class:`GraphStoreError`; a query past its time limit is
+:class:`SparqlTimeoutError`. The time limit is enforced here (the connection is dropped at the
+deadline, checked between solutions and on every network read); stopping the evaluation on the server is
+the server's business (``oxigraph serve --timeout-s``). A graph replace is all-or-nothing when the
+server's PUT is (Oxigraph applies it in one transaction).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import BinaryIO
+
+import httpx
+import pyoxigraph as ox
+
+from . import _answers
+from .base import (
+    GraphStore,
+    GraphStoreError,
+    QueryForm,
+    RdfFormat,
+    RdfSyntaxError,
+    ResultFormat,
+    Row,
+    SerializedResult,
+    SparqlSyntaxError,
+    SparqlTimeoutError,
+    query_form,
+)
+
+_SOLUTIONS_ACCEPT = "application/sparql-results+json, application/sparql-results+xml;q=0.8"
+_GRAPH_ACCEPT = "application/n-triples, text/turtle;q=0.8"
+_UPLOAD_CHUNK_BYTES = 1024 * 1024
+
+
+class RemoteGraphStore(GraphStore):
+    """SPARQL 1.1 endpoints: ``query_url``, ``update_url``, ``store_url`` (Graph Store Protocol).
+
+    ``timeout_s`` bounds every request; a query's own ``timeout_s`` replaces it for that query.
+    """
+
+    def __init__(
+        self,
+        query_url: str,
+        update_url: str,
+        store_url: str,
+        timeout_s: float = 30.0,
+        *,
+        connect_timeout_s: float = 5.0,
+    ) -> None:
+        self.query_url = query_url
+        self.update_url = update_url
+        self.store_url = store_url
+        self.timeout_s = timeout_s
+        self._connect_timeout_s = connect_timeout_s
+        self._client = httpx.Client(timeout=self._timeout(timeout_s), follow_redirects=False)
+
+    def _timeout(self, seconds: float) -> httpx.Timeout:
+        return httpx.Timeout(seconds, connect=min(self._connect_timeout_s, seconds))
+
+    # ---- reads ----------------------------------------------------------------------------------
+
+    def query(
+        self,
+        query: str,
+        result_format: ResultFormat,
+        *,
+        timeout_s: float | None = None,
+        limit: int | None = None,
+    ) -> SerializedResult:
+        form = query_form(query)
+        _answers.check_format(form, result_format)
+        collected = self._collect(query, form, timeout_s=timeout_s, limit=limit)
+        return _answers.serialize(collected, form, result_format)
+
+    def select(self, query: str, *, timeout_s: float | None = None) -> list[Row]:
+        if query_form(query) is not QueryForm.SELECT:
+            raise SparqlSyntaxError("select() needs a SELECT query")
+        return _answers.rows(self._collect(query, QueryForm.SELECT, timeout_s=timeout_s, limit=None))
+
+    def ask(self, query: str, *, timeout_s: float | None = None) -> bool:
+        if query_form(query) is not QueryForm.ASK:
+            raise SparqlSyntaxError("ask() needs an ASK query")
+        return bool(self._collect(query, QueryForm.ASK, timeout_s=timeout_s, limit=None).boolean)
+
+    def named_graphs(self) -> list[str]:
+        rows = self.select("SELECT DISTINCT ?g WHERE { GRAPH ?g { } }")
+        return sorted(str(row["g"]) for row in rows if row["g"] is not None and not str(row["g"]).startswith("_:"))
+
+    def triple_count(self, graph_iri: str | None = None) -> int:
+        if graph_iri is None:
+            text = "SELECT (COUNT(*) AS ?n) WHERE { GRAPH ?g { ?s ?p ?o } }"
+        else:
+            text = f"SELECT (COUNT(*) AS ?n) WHERE {{ GRAPH {_iri(graph_iri)} {{ ?s ?p ?o }} }}"
+        (row,) = self.select(text)
+        return int(row["n"] or 0)
+
+    def _collect(
+        self, query: str, form: QueryForm, *, timeout_s: float | None, limit: int | None
+    ) -> _answers.Collected:
+        seconds = self.timeout_s if timeout_s is None else timeout_s
+        deadline = time.monotonic() + seconds
+        accept = _GRAPH_ACCEPT if form.returns_graph else _SOLUTIONS_ACCEPT
+        try:
+            with self._client.stream(
+                "POST",
+                self.query_url,
+                data={"query": query},
+                headers={"Accept": accept},
+                timeout=self._timeout(seconds),
+            ) as response:
+                self._raise_for_status(response, syntax_error=SparqlSyntaxError, action="query")
+                reader = _DeadlineReader(response.iter_bytes(), deadline)
+                media_type = response.headers.get("content-type", "").split(";")[0].strip()
+                try:
+                    answer = _parse_answer(reader, media_type, form)
+                    return _answers.collect(answer, limit=limit, deadline=deadline)
+                except SyntaxError as error:
+                    if reader.timed_out or "cancel" in str(error).lower():
+                        raise SparqlTimeoutError("the query ran past its time limit") from None
+                    raise GraphStoreError(f"the SPARQL endpoint sent a malformed answer: {error}") from None
+                except OSError as error:
+                    if reader.timed_out:
+                        raise SparqlTimeoutError(f"the query ran past its time limit of {seconds:g} s") from None
+                    raise GraphStoreError(f"reading the SPARQL answer failed: {error}") from None
+        except httpx.TimeoutException:
+            raise SparqlTimeoutError(f"the query ran past its time limit of {seconds:g} s") from None
+        except httpx.HTTPError as error:
+            raise GraphStoreError(f"the SPARQL endpoint {self.query_url} is unreachable: {error}") from error
+
+    # ---- writes ---------------------------------------------------------------------------------
+
+    def update(self, update: str) -> None:
+        self._send(
+            "POST",
+            self.update_url,
+            content=update.encode("utf-8"),
+            headers={"Content-Type": "application/sparql-update"},
+            syntax_error=SparqlSyntaxError,
+            action="update",
+        )
+
+    def replace_graph(self, graph_iri: str, data: Path | BinaryIO, rdf_format: RdfFormat) -> None:
+        _iri(graph_iri)
+        media_type = RdfFormat(rdf_format).value
+        with contextlib.ExitStack() as stack:
+            stream = stack.enter_context(open(data, "rb")) if isinstance(data, (str, os.PathLike)) else data
+            self._send(
+                "PUT",
+                self.store_url,
+                params={"graph": graph_iri},
+                content=_chunks(stream),
+                headers={"Content-Type": media_type},
+                syntax_error=RdfSyntaxError,
+                action=f"replacing graph <{graph_iri}>",
+            )
+
+    def drop_graph(self, graph_iri: str) -> None:
+        _iri(graph_iri)
+        self._send(
+            "DELETE",
+            self.store_url,
+            params={"graph": graph_iri},
+            syntax_error=SparqlSyntaxError,
+            action=f"dropping graph <{graph_iri}>",
+            missing_ok=True,
+        )
+
+    def ping(self) -> None:
+        """Raise GraphStoreError when the query endpoint does not answer."""
+        self.ask("ASK { }")
+
+    def close(self) -> None:
+        self._client.close()
+
+    # ---- plumbing -------------------------------------------------------------------------------
+
+    def _send(
+        self,
+        method: str,
+        url: str,
+        *,
+        syntax_error: type[ValueError],
+        action: str,
+        missing_ok: bool = False,
+        **request: object,
+    ) -> None:
+        try:
+            response = self._client.request(method, url, **request)  # type: ignore[arg-type]
+        except httpx.TimeoutException as error:
+            raise GraphStoreError(f"{action} at {url} timed out after {self.timeout_s:g} s") from error
+        except httpx.HTTPError as error:
+            raise GraphStoreError(f"the SPARQL endpoint {url} is unreachable: {error}") from error
+        if missing_ok and response.status_code == 404:
+            return
+        self._raise_for_status(response, syntax_error=syntax_error, action=action)
+
+    @staticmethod
+    def _raise_for_status(response: httpx.Response, *, syntax_error: type[ValueError], action: str) -> None:
+        if response.status_code < 300:
+            return
+        response.read()
+        message = response.text.strip()[:2000] or response.reason_phrase
+        if response.status_code == 400:
+            raise syntax_error(message)
+        if response.status_code in (408, 504) or "timeout" in message.lower() or "cancelled" in message.lower():
+            raise SparqlTimeoutError(f"{action}: the endpoint gave up ({response.status_code}): {message}")
+        raise GraphStoreError(f"{action} failed at {response.request.url} ({response.status_code}): {message}")
+
+
+class _DeadlineReader:
+    """A binary file over an HTTP body that stops at ``deadline`` (for pyoxigraph's streaming parsers)."""
+
+    def __init__(self, chunks: Iterator[bytes], deadline: float) -> None:
+        self._chunks = chunks
+        self._deadline = deadline
+        self._buffer = b""
+        self.timed_out = False
+
+    def read(self, size: int = -1) -> bytes:
+        if time.monotonic() > self._deadline:
+            self.timed_out = True
+            raise TimeoutError("the query ran past its time limit")
+        while not self._buffer:
+            chunk = next(self._chunks, None)
+            if chunk is None:
+                return b""
+            self._buffer = chunk
+        if size < 0 or size >= len(self._buffer):
+            out, self._buffer = self._buffer, b""
+        else:
+            out, self._buffer = self._buffer[:size], self._buffer[size:]
+        return out
+
+    def readable(self) -> bool:
+        return True
+
+
+def _parse_answer(reader: _DeadlineReader, media_type: str, form: QueryForm) -> object:
+    if form.returns_graph:
+        rdf_format = ox.RdfFormat.from_media_type(media_type) or ox.RdfFormat.N_TRIPLES
+        return (quad.triple for quad in ox.parse(reader, rdf_format))
+    results_format = ox.QueryResultsFormat.from_media_type(media_type)
+    if results_format is None:
+        raise GraphStoreError(f"the SPARQL endpoint answered in {media_type or 'an unnamed format'}, not SPARQL results")
+    return ox.parse_query_results(reader, results_format)
+
+
+def _chunks(stream: BinaryIO) -> Iterator[bytes]:
+    while chunk := stream.read(_UPLOAD_CHUNK_BYTES):
+        yield chunk
+
+
+def _iri(iri: str) -> str:
+    try:
+        return str(ox.NamedNode(iri))
+    except ValueError as error:
+        raise ValueError(f"not a valid graph IRI: {iri!r} ({error})") from None

@@ -1,0 +1,156 @@
+"""Real store servers for the tests: ``oxigraph serve`` and MinIO, each on a free loopback port.
+
+Both are context managers that start the server, wait until it answers, yield its addresses and
+always stop it on exit. A missing binary is an error naming the make target that installs it: CI
+installs both, so a test never silently skips them.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import secrets
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import NamedTuple
+
+import httpx
+
+READY_TIMEOUT_S = 30.0
+STOP_TIMEOUT_S = 10.0
+ORACLE_QUERY_TIMEOUT_S = 20
+"""``oxigraph serve --timeout-s``: the server's own cut-off for a runaway query."""
+
+
+class ServerBinaryMissing(RuntimeError):
+    """The server binary is not installed."""
+
+
+class ServerStartError(RuntimeError):
+    """The server exited or never became ready."""
+
+
+class OxigraphEndpoint(NamedTuple):
+    query_url: str
+    update_url: str
+    store_url: str
+
+
+class MinioEndpoint(NamedTuple):
+    endpoint: str
+    """host:port, no scheme (what the ``minio`` client wants)."""
+    access_key: str
+    secret_key: str
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that nothing listens on right now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def oxigraph_binary() -> Path:
+    candidates = [os.environ.get("CAMPATA_OXIGRAPH_BIN"), str(Path(sys.executable).with_name("oxigraph")), shutil.which("oxigraph")]
+    for candidate in candidates:
+        if candidate and Path(candidate).is_file() and os.access(candidate, os.X_OK):
+            return Path(candidate)
+    raise ServerBinaryMissing(
+        "the oxigraph server binary was not found (looked at $CAMPATA_OXIGRAPH_BIN, beside the Python "
+        "interpreter and on PATH); install it with `make install-python` (PyPI package `oxigraph`)"
+    )
+
+
+def minio_binary() -> Path:
+    path = Path(os.environ.get("CAMPATA_MINIO_BIN", Path.home() / ".cache/campata/minio-bin/minio"))
+    if not (path.is_file() and os.access(path, os.X_OK)):
+        raise ServerBinaryMissing(f"the MinIO server binary is missing at {path}; build it with `make install-minio`")
+    return path
+
+
+@contextlib.contextmanager
+def oxigraph_server(tmp_dir: Path) -> Iterator[OxigraphEndpoint]:
+    """``oxigraph serve`` on disk under ``tmp_dir``, union default graph, on a free port."""
+    binary = oxigraph_binary()
+    tmp_dir = Path(tmp_dir)
+    port = free_port()
+    base = f"http://127.0.0.1:{port}"
+    command = [
+        str(binary), "serve",
+        "--location", str(tmp_dir / "oxigraph-data"),
+        "--bind", f"127.0.0.1:{port}",
+        "--union-default-graph",
+        "--timeout-s", str(ORACLE_QUERY_TIMEOUT_S),
+    ]
+    with _running(command, tmp_dir / "oxigraph.log", env=None) as process:
+        _wait_ready(process, f"{base}/query?query=ASK%7B%7D", tmp_dir / "oxigraph.log")
+        yield OxigraphEndpoint(f"{base}/query", f"{base}/update", f"{base}/store")
+
+
+@contextlib.contextmanager
+def minio_server(tmp_dir: Path) -> Iterator[MinioEndpoint]:
+    """A MinIO server storing under ``tmp_dir`` with fresh random root credentials, on free ports."""
+    binary = minio_binary()
+    tmp_dir = Path(tmp_dir)
+    port, console_port = free_port(), free_port()
+    access_key = "campata-" + secrets.token_hex(6)
+    secret_key = secrets.token_urlsafe(24)
+    env = {
+        **os.environ,
+        "MINIO_ROOT_USER": access_key,
+        "MINIO_ROOT_PASSWORD": secret_key,
+        "MINIO_BROWSER": "off",
+        "MINIO_UPDATE": "off",
+        "HOME": str(tmp_dir),
+    }
+    command = [
+        str(binary), "server", str(tmp_dir / "minio-data"),
+        "--address", f"127.0.0.1:{port}",
+        "--console-address", f"127.0.0.1:{console_port}",
+        "--quiet",
+    ]
+    with _running(command, tmp_dir / "minio.log", env=env) as process:
+        _wait_ready(process, f"http://127.0.0.1:{port}/minio/health/ready", tmp_dir / "minio.log")
+        yield MinioEndpoint(f"127.0.0.1:{port}", access_key, secret_key)
+
+
+@contextlib.contextmanager
+def _running(command: list[str], log_path: Path, env: dict[str, str] | None) -> Iterator[subprocess.Popen]:
+    log_path.parent.mkdir(parents=True, exist_ok=True)
+    with open(log_path, "wb") as log:
+        process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env)
+        try:
+            yield process
+        finally:
+            process.terminate()
+            try:
+                process.wait(timeout=STOP_TIMEOUT_S)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+
+
+def _wait_ready(process: subprocess.Popen, url: str, log_path: Path) -> None:
+    deadline = time.monotonic() + READY_TIMEOUT_S
+    while time.monotonic() < deadline:
+        if process.poll() is not None:
+            raise ServerStartError(f"{process.args[0]} exited with code {process.returncode}: {_tail(log_path)}")
+        try:
+            if httpx.get(url, timeout=1.0).status_code == 200:
+                return
+        except httpx.TransportError:
+            pass
+        time.sleep(0.05)
+    raise ServerStartError(f"{process.args[0]} was not ready at {url} after {READY_TIMEOUT_S:g} s: {_tail(log_path)}")
+
+
+def _tail(log_path: Path, size: int = 2000) -> str:
+    try:
+        return log_path.read_bytes()[-size:].decode("utf-8", "replace")
+    except OSError:
+        return "(no log)"
