@@ -43,13 +43,8 @@ def _check_complete(path: Path) -> None:
         )
 
 
-def open_ifc(path: Path) -> ifcopenshell.file:
-    """Open and parse an IFC file.
-
-    Raises :class:`IfcParseError` for a file that is not IFC-SPF or is truncated, and
-    :class:`UnsupportedSchemaError` for a schema other than IFC2X3, IFC4 and IFC4X3_ADD2 (the
-    draft IFC4X3_RC1..RC4 schemas included: ifcopenshell has no definition of them).
-    """
+def check_ifc_file(path: Path) -> str:
+    """The cheap checks of :func:`open_ifc` without parsing: returns the declared schema."""
     path = Path(path)
     if not path.is_file():
         raise IfcParseError(f"{path} does not exist")
@@ -62,6 +57,22 @@ def open_ifc(path: Path) -> ifcopenshell.file:
             schema,
             f"{schema} is a draft of IFC 4.3 that cannot be read; export the model as IFC4X3_ADD2",
         )
+    if schema not in SUPPORTED_SCHEMAS and schema != "IFC4X3":
+        raise UnsupportedSchemaError(
+            schema, f"unsupported IFC schema {schema!r}; supported: {', '.join(SUPPORTED_SCHEMAS)}"
+        )
+    return schema
+
+
+def open_ifc(path: Path) -> ifcopenshell.file:
+    """Open and parse an IFC file.
+
+    Raises :class:`IfcParseError` for a file that is not IFC-SPF or is truncated, and
+    :class:`UnsupportedSchemaError` for a schema other than IFC2X3, IFC4 and IFC4X3_ADD2 (the
+    draft IFC4X3_RC1..RC4 schemas included: ifcopenshell has no definition of them).
+    """
+    path = Path(path)
+    schema = check_ifc_file(path)
     try:
         ifc_file = ifcopenshell.open(str(path))
     except ifcopenshell.SchemaError as exc:

@@ -39,9 +39,15 @@ import numpy as np
 
 from campata import vocab
 from campata.ifc.georef import Georeference, auto_georeference, model_to_wgs84
-from campata.ifc.reader import open_ifc
+from campata.ifc.reader import check_ifc_file, open_ifc
 from campata.ifc2rdf.context import RDF_TYPE, GraphContext
-from campata.ifc2rdf.geometry import ElementBox, element_boxes, write_boxes
+from campata.ifc2rdf.geometry import (
+    BoxesJob,
+    ElementBox,
+    GeometryKernelError,
+    element_boxes,
+    write_boxes,
+)
 from campata.ifc2rdf.materials import write_materials
 from campata.ifc2rdf.ntriples import XSD_DOUBLE, NTriplesWriter, iri, literal
 from campata.ifc2rdf.properties import write_properties
@@ -52,6 +58,9 @@ log = logging.getLogger(__name__)
 Progress = Callable[[str, float], None]
 
 _C = vocab.CAMPATA
+
+GEOMETRY_PROCESS_MIN_BYTES = 1_000_000
+"""Files this large get their bounding boxes from a child process (see geometry.BoxesJob)."""
 
 
 @dataclass
@@ -135,14 +144,44 @@ def convert(
     progress: Progress | None = None,
     out_dir: Path,
     geometry_threads: int | None = None,
+    geometry_process: bool | None = None,
 ) -> Conversion:
     """Convert one IFC file; see the module docstring. Raises IfcParseError,
-    UnsupportedSchemaError or GeoreferenceError (from campata.ifc.errors)."""
+    UnsupportedSchemaError or GeoreferenceError (from campata.ifc.errors).
+
+    Bounding boxes are computed in a child process, overlapping with the graph writing, for files
+    of GEOMETRY_PROCESS_MIN_BYTES or more (``geometry_process`` forces either way);
+    ``geometry_threads`` is the kernel's thread count (default: up to 2 cores).
+    """
     report = progress or _quiet
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     report("opening", 0.0)
-    ifc_file = open_ifc(Path(ifc_path))
+    ifc_path = Path(ifc_path)
+    check_ifc_file(ifc_path)
+    job = None
+    if geometry_process is None:
+        geometry_process = ifc_path.stat().st_size >= GEOMETRY_PROCESS_MIN_BYTES
+    if geometry_process:
+        job = BoxesJob(str(ifc_path), threads=geometry_threads)
+    try:
+        return _convert(ifc_path, model_id, georef_override, report, out_dir, geometry_threads, job)
+    except BaseException:
+        if job is not None:
+            job.cancel()
+        raise
+
+
+def _convert(
+    ifc_path: Path,
+    model_id: str,
+    georef_override: Georeference | None,
+    report: Progress,
+    out_dir: Path,
+    geometry_threads: int | None,
+    job: BoxesJob | None,
+) -> Conversion:
+    ifc_file = open_ifc(ifc_path)
     schema = ifc_file.schema_identifier
     georef = auto_georeference(ifc_file, georef_override)
     report("opening", 1.0)
@@ -169,12 +208,19 @@ def convert(
         write_materials(ctx, element_ids)
         report("properties", 1.0)
         report("geometry", 0.0)
-        boxes = element_boxes(
-            ifc_file,
-            elements,
-            threads=geometry_threads,
-            progress=lambda f: report("geometry", f),
-        )
+        if job is not None:
+            try:
+                boxes = job.result(elements)
+            except GeometryKernelError as exc:
+                warnings.append(f"{exc}; bounding boxes left out")
+                boxes = []
+        else:
+            boxes = element_boxes(
+                ifc_file,
+                elements,
+                threads=geometry_threads,
+                progress=lambda f: report("geometry", f),
+            )
         report("geometry", 1.0)
         if not boxes:
             warnings.append("model has no element geometry: no bounding boxes or footprints")

@@ -1,11 +1,15 @@
 """Axis-aligned bounding boxes of IFC elements in the model frame, and their WGS-84 footprints.
 
 Boxes come from ifcopenshell's geometry iterator, with the settings that make a box cheap:
-world coordinates (the whole placement chain applied), no opening subtractions (a box does not
-change when a window is cut out of a wall, so no boolean operation is needed), no normals, no
-welding, no default materials, and the CGAL "simple" kernel, which triangulates extrusions several
-times faster than OpenCASCADE. ifcopenshell returns geometry in metres whatever the project
-units, so boxes are in model-frame metres.
+no opening subtractions (a box does not change when a window is cut out of a wall, so no boolean
+operation is needed), no normals, no welding, no default materials, the CGAL "simple" kernel
+(which triangulates extrusions several times faster than OpenCASCADE), and *local* coordinates:
+the iterator then meshes a type's representation map once and hands every occurrence the same
+mesh with its own placement matrix, so we transform the cached vertices with numpy instead of
+having the kernel re-mesh each placed copy (a 20-fold saving on models built from types, like
+bridges). The box is that of the transformed vertices, exactly what world coordinates would give.
+ifcopenshell returns geometry in metres whatever the project units, so boxes are in model-frame
+metres.
 
 Graph shape, per element with geometry::
 
@@ -23,6 +27,7 @@ from __future__ import annotations
 import multiprocessing
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import ifcopenshell
 import ifcopenshell.geom
@@ -31,7 +36,7 @@ import numpy as np
 from campata import vocab
 from campata.ifc.georef import Georeference, model_to_wgs84
 from campata.ifc2rdf.context import RDF_TYPE, GraphContext
-from campata.ifc2rdf.ntriples import XSD_DOUBLE, iri, literal
+from campata.ifc2rdf.ntriples import XSD_DOUBLE, iri
 
 GEOMETRY_LIBRARY = "cgal-simple"
 
@@ -57,12 +62,77 @@ class ElementBox:
 
 def geometry_settings() -> ifcopenshell.geom.settings:
     s = ifcopenshell.geom.settings()
-    s.set("use-world-coords", True)
+    s.set("use-world-coords", False)
     s.set("disable-opening-subtractions", True)
     s.set("no-normals", True)
     s.set("weld-vertices", False)
     s.set("apply-default-materials", False)
     return s
+
+
+def _iterate_boxes(
+    ifc_file: ifcopenshell.file,
+    elements: list[ifcopenshell.entity_instance],
+    threads: int,
+    progress: Callable[[float], None] | None = None,
+) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """Entity id -> (min xyz, max xyz) in metres for the elements that have a 3D body."""
+    if not elements:
+        return {}
+    iterator = ifcopenshell.geom.iterator(
+        geometry_settings(), ifc_file, threads, geometry_library=GEOMETRY_LIBRARY, include=elements
+    )
+    if not iterator.initialize():
+        return {}
+    wanted = {e.id() for e in elements}
+    boxes: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    meshes: dict[str, np.ndarray] = {}
+    total = len(elements)
+    done = 0
+    while True:
+        shape = iterator.get()
+        geometry = shape.geometry
+        local = meshes.get(geometry.id)
+        if local is None:
+            local = np.frombuffer(geometry.verts_buffer, dtype=np.float64).reshape(-1, 3)
+            meshes[geometry.id] = local
+        if shape.id in wanted and local.size:
+            # Placement matrix of the occurrence, column-major 4x4 in metres.
+            m = np.frombuffer(shape.transformation_buffer, dtype=np.float64).reshape((4, 4), order="F")
+            v = local @ m[:3, :3].T + m[:3, 3]
+            boxes[shape.id] = (v.min(axis=0), v.max(axis=0))
+        done += 1
+        if progress and done % 500 == 0:
+            progress(min(1.0, done / total))
+        if not iterator.next():
+            break
+    return boxes
+
+
+def _default_threads() -> int:
+    return max(1, min(2, multiprocessing.cpu_count()))
+
+
+def _to_element_boxes(
+    elements: list[ifcopenshell.entity_instance], boxes: dict[int, tuple]
+) -> list[ElementBox]:
+    # Keep the file's element order, so the output is deterministic whatever the thread timing.
+    out = []
+    for e in elements:
+        found = boxes.get(e.id())
+        if found is None:
+            continue
+        lo, hi = found
+        out.append(
+            ElementBox(
+                e.GlobalId,
+                e.is_a(),
+                e.Name,
+                (float(lo[0]), float(lo[1]), float(lo[2])),
+                (float(hi[0]), float(hi[1]), float(hi[2])),
+            )
+        )
+    return out
 
 
 def element_boxes(
@@ -72,43 +142,71 @@ def element_boxes(
     threads: int | None = None,
     progress: Callable[[float], None] | None = None,
 ) -> list[ElementBox]:
-    """Bounding boxes of the elements that have a 3D body; elements without one are left out."""
-    if not elements:
-        return []
-    threads = threads or max(1, min(2, multiprocessing.cpu_count()))
-    iterator = ifcopenshell.geom.iterator(
-        geometry_settings(), ifc_file, threads, geometry_library=GEOMETRY_LIBRARY, include=elements
-    )
-    if not iterator.initialize():
-        return []
-    wanted = {e.id(): e for e in elements}
-    boxes: dict[int, ElementBox] = {}
-    total = len(elements)
-    done = 0
-    while True:
-        shape = iterator.get()
-        entity = wanted.get(shape.id)
-        verts = np.frombuffer(shape.geometry.verts_buffer, dtype=np.float64)
-        if entity is not None and verts.size:
-            v = verts.reshape(-1, 3)
-            lo = v.min(axis=0)
-            hi = v.max(axis=0)
-            boxes[shape.id] = ElementBox(
-                entity.GlobalId,
-                entity.is_a(),
-                entity.Name,
-                (float(lo[0]), float(lo[1]), float(lo[2])),
-                (float(hi[0]), float(hi[1]), float(hi[2])),
-            )
-        done += 1
-        if progress and done % 500 == 0:
-            progress(min(1.0, done / total))
-        if not iterator.next():
-            break
+    """Bounding boxes of the elements that have a 3D body, in this process; elements without one
+    are left out."""
+    boxes = _iterate_boxes(ifc_file, elements, threads or _default_threads(), progress)
     if progress:
         progress(1.0)
-    # Keep the file's element order, so the output is deterministic whatever the thread timing.
-    return [boxes[e.id()] for e in elements if e.id() in boxes]
+    return _to_element_boxes(elements, boxes)
+
+
+class BoxesJob:
+    """Bounding boxes computed in a child process while the caller writes the rest of the graph.
+
+    ifcopenshell's kernel holds the interpreter lock, so a thread would not overlap with the
+    Python work on properties; a separate process does, and it also keeps a kernel crash on a
+    malformed shape away from the platform process (the boxes are then missing, with a warning,
+    instead of the server going down). The child (:mod:`campata.ifc2rdf.boxes_worker`) re-reads
+    the file and hands back its boxes through a temporary .npz file outside the output folder.
+    """
+
+    def __init__(self, path: str, threads: int | None = None):
+        import subprocess
+        import sys
+        import tempfile
+
+        self._tmp = tempfile.TemporaryDirectory(prefix="campata-boxes-")
+        self._out = Path(self._tmp.name) / "boxes.npz"
+        self._log = open(Path(self._tmp.name) / "stderr.txt", "wb")
+        self._proc = subprocess.Popen(
+            [sys.executable, "-m", "campata.ifc2rdf.boxes_worker", path,
+             str(threads or _default_threads()), str(self._out)],
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=self._log,
+        )
+
+    def result(self, elements: list[ifcopenshell.entity_instance]) -> list[ElementBox]:
+        """Wait for the child; raises GeometryKernelError when it failed or died."""
+        try:
+            code = self._proc.wait()
+            if code != 0 or not self._out.exists():
+                self._log.flush()
+                tail = (Path(self._tmp.name) / "stderr.txt").read_bytes()[-400:].decode("utf-8", "replace")
+                last = tail.strip().splitlines()[-1] if tail.strip() else f"exit status {code}"
+                raise GeometryKernelError(f"the geometry kernel failed on this model ({last})")
+            with np.load(self._out) as data:
+                ids, values = data["ids"], data["boxes"]
+        finally:
+            self._cleanup()
+        boxes = {int(i): (v[:3], v[3:]) for i, v in zip(ids, values)}
+        return _to_element_boxes(elements, boxes)
+
+    def cancel(self) -> None:
+        """Stop the child and remove its files."""
+        if self._proc.poll() is None:
+            self._proc.kill()
+            self._proc.wait()
+        self._cleanup()
+
+    def _cleanup(self) -> None:
+        if not self._log.closed:
+            self._log.close()
+        self._tmp.cleanup()
+
+
+class GeometryKernelError(RuntimeError):
+    """The geometry kernel crashed on the model (its boxes are then left out)."""
 
 
 def footprints_crs84(boxes: list[ElementBox], georef: Georeference) -> np.ndarray:
@@ -144,16 +242,22 @@ def footprint_wkt(lonlat: np.ndarray) -> str:
 
 
 def write_boxes(ctx: GraphContext, boxes: list[ElementBox], georef: Georeference | None) -> None:
-    """Write each box (6 decimals, metres) and, when georeferenced, its WKT footprint."""
+    """Write each box (6 decimals, metres) and, when georeferenced, its WKT footprint.
+
+    Terms are formatted here directly: numbers and WKT need no N-Triples escaping.
+    """
     add = ctx.writer.add
     footprints = footprints_crs84(boxes, georef) if georef is not None else None
+    double = "^^<" + XSD_DOUBLE + ">"
+    wkt_type = "^^<" + WKT_LITERAL + ">"
     for i, box in enumerate(boxes):
-        subject = iri(vocab.element_iri(ctx.model_id, box.global_id))
+        element = vocab.element_iri(ctx.model_id, box.global_id)
+        subject = iri(element)
         values = box.min_xyz + box.max_xyz
         for pred, value in zip(BBOX_PREDICATES, values):
-            add(subject, pred, literal(f"{value:.6f}", XSD_DOUBLE))
+            add(subject, pred, f'"{value:.6f}"{double}')
         if footprints is not None:
-            geom = iri(vocab.element_iri(ctx.model_id, box.global_id) + ":footprint")
+            geom = iri(element + ":footprint")
             add(subject, GEO_HAS_GEOMETRY, geom)
             add(geom, RDF_TYPE, GEO_GEOMETRY)
-            add(geom, GEO_AS_WKT, literal(footprint_wkt(footprints[i]), WKT_LITERAL))
+            add(geom, GEO_AS_WKT, '"' + footprint_wkt(footprints[i]) + '"' + wkt_type)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from pathlib import Path
 from types import TracebackType
 
@@ -36,9 +37,15 @@ _IRI_TABLE = str.maketrans(_IRI_FORBIDDEN)
 _LIT_TABLE = str.maketrans({"\\": "\\\\", '"': '\\"', "\n": "\\n", "\r": "\\r"})
 
 
+_IRI_NEEDS_ESCAPE = re.compile(r'[\x00-\x20<>"{}|^`\\]').search
+_LIT_NEEDS_ESCAPE = re.compile(r'[\\"\n\r]').search
+
+
 def iri(value: str) -> str:
     """An IRI term ``<...>`` with the characters N-Triples forbids escaped."""
-    return "<" + value.translate(_IRI_TABLE) + ">"
+    if _IRI_NEEDS_ESCAPE(value):
+        value = value.translate(_IRI_TABLE)
+    return "<" + value + ">"
 
 
 def _double_lexical(value: float) -> str:
@@ -69,7 +76,9 @@ def literal(value: object, datatype: str | None = None) -> str:
         lexical = str(int(value))  # type: ignore[call-overload]
     else:
         lexical = str(value)
-    text = '"' + lexical.translate(_LIT_TABLE) + '"'
+    if _LIT_NEEDS_ESCAPE(lexical):
+        lexical = lexical.translate(_LIT_TABLE)
+    text = '"' + lexical + '"'
     if datatype == XSD_STRING:
         return text
     return text + "^^<" + datatype + ">"

@@ -86,68 +86,102 @@ class _ValueFormatter:
         return literal(str(value), XSD_STRING), None
 
 
-def _single_values(prop: ifcopenshell.entity_instance) -> list[tuple[object, str]]:
-    """(python value, measure type) pairs of one IfcProperty (single, enumerated, bounded, list)."""
-    if prop.is_a("IfcPropertySingleValue"):
-        v = prop.NominalValue
+def _single_values(prop: ifcopenshell.entity_instance, cls: str) -> list[tuple[object, str]]:
+    """(python value, measure type) pairs of one IfcProperty (single, enumerated, bounded, list).
+
+    Attributes are read by position (IFC 4.3 clause 8.14.3: IfcPropertySingleValue(Name,
+    Specification, NominalValue, Unit), IfcPropertyEnumeratedValue(.., EnumerationValues, ..),
+    IfcPropertyListValue(.., ListValues, ..), IfcPropertyBoundedValue(.., UpperBoundValue,
+    LowerBoundValue, ..)): it is several times faster than by name on large models.
+    """
+    if cls == "IfcPropertySingleValue":
+        v = prop[2]
         return [(v.wrappedValue, v.is_a())] if v is not None else []
-    if prop.is_a("IfcPropertyEnumeratedValue"):
-        return [(v.wrappedValue, v.is_a()) for v in (prop.EnumerationValues or ())]
-    if prop.is_a("IfcPropertyListValue"):
-        return [(v.wrappedValue, v.is_a()) for v in (prop.ListValues or ())]
-    if prop.is_a("IfcPropertyBoundedValue"):
-        return [
-            (v.wrappedValue, v.is_a())
-            for v in (prop.LowerBoundValue, prop.UpperBoundValue)
-            if v is not None
-        ]
+    if cls in ("IfcPropertyEnumeratedValue", "IfcPropertyListValue"):
+        return [(v.wrappedValue, v.is_a()) for v in (prop[2] or ())]
+    if cls == "IfcPropertyBoundedValue":
+        return [(v.wrappedValue, v.is_a()) for v in (prop[3], prop[2]) if v is not None]
     return []
 
 
-def _definition_rows(ctx: GraphContext, definition, fmt: _ValueFormatter) -> list[tuple[str, str]]:
+class _RowCache:
+    """Formatted pieces reused across a conversion: predicates per name, values per property."""
+
+    def __init__(self, fmt: _ValueFormatter):
+        self.fmt = fmt
+        self.predicates: dict[str, tuple[str, str, str]] = {}
+        self.values: dict[int, list[tuple[str, str | None]]] = {}
+
+    def predicate(self, name: str) -> tuple[str, str, str]:
+        """(props predicate term, IRI-safe name, name literal) of a property name."""
+        found = self.predicates.get(name)
+        if found is None:
+            found = (
+                iri(vocab.PROPS + props_local_name(name)),
+                quote(name, safe=""),
+                literal(name),
+            )
+            self.predicates[name] = found
+        return found
+
+    def typed_values(self, key: int, values: list[tuple[object, str]]) -> list[tuple[str, str | None]]:
+        found = self.values.get(key)
+        if found is None:
+            found = []
+            for value, measure in values:
+                typed = self.fmt.typed(value, measure)
+                if typed is not None:
+                    term, unit_iri = typed
+                    found.append((term, iri(unit_iri) if unit_iri else None))
+            self.values[key] = found
+        return found
+
+
+def _definition_rows(ctx: GraphContext, definition, cache: _RowCache) -> list[tuple[str, str]]:
     """Write the value nodes of one property or quantity set; returns (predicate, node) pairs."""
     add = ctx.writer.add
-    set_name = definition.Name or ""
-    base = vocab.model_iri(ctx.model_id) + ":pset:" + quote(definition.GlobalId, safe="_$-.")
+    cls = definition.is_a()
+    # IfcPropertySetDefinition attributes: GlobalId, OwnerHistory, Name, Description, then
+    # HasProperties (IfcPropertySet) or MethodOfMeasurement, Quantities (IfcElementQuantity).
+    set_name = definition[2] or ""
+    base = vocab.model_iri(ctx.model_id) + ":pset:" + quote(definition[0], safe="_$-.") + ":"
     rows: list[tuple[str, str]] = []
     set_literal = literal(set_name)
-    if definition.is_a("IfcPropertySet"):
-        items = [(p.Name, _single_values(p)) for p in (definition.HasProperties or ())]
-    elif definition.is_a("IfcElementQuantity"):
+    if cls == "IfcPropertySet":
+        items = [(p, p[0], _single_values(p, p.is_a())) for p in (definition[4] or ())]
+    elif cls == "IfcElementQuantity":
         items = []
-        for q in definition.Quantities or ():
+        for q in definition[5] or ():
             measure = QUANTITY_MEASURES.get(q.is_a())
             if measure is None or len(q) < 4:
                 continue
-            items.append((q.Name, [(q[3], measure)]))
+            items.append((q, q[0], [(q[3], measure)]))
     else:
         return rows
-    for name, values in items:
+    for entity, name, values in items:
         if not name or not values:
             continue
-        node = iri(base + ":" + quote(name, safe=""))
-        wrote = False
-        for value, measure in values:
-            typed = fmt.typed(value, measure)
-            if typed is None:
-                continue
-            term, unit_iri = typed
-            add(node, RDF_VALUE, term)
-            if unit_iri and not wrote:
-                add(node, QUDT_UNIT_PRED, iri(unit_iri))
-            wrote = True
-        if not wrote:
+        typed = cache.typed_values(entity.id(), values)
+        if not typed:
             continue
+        predicate, safe_name, name_literal = cache.predicate(name)
+        node = iri(base + safe_name)
+        unit_written = False
+        for term, unit_term in typed:
+            add(node, RDF_VALUE, term)
+            if unit_term and not unit_written:
+                add(node, QUDT_UNIT_PRED, unit_term)
+                unit_written = True
         add(node, PROPERTY_SET, set_literal)
-        add(node, PROPERTY_NAME, literal(name))
-        rows.append((iri(vocab.PROPS + props_local_name(name)), node))
+        add(node, PROPERTY_NAME, name_literal)
+        rows.append((predicate, node))
     return rows
 
 
 def write_properties(ctx: GraphContext, element_ids: set[int], progress=None) -> int:
     """Write property and quantity values of the given elements; returns the properties linked."""
     f = ctx.ifc_file
-    fmt = _ValueFormatter(f)
+    row_cache = _RowCache(_ValueFormatter(f))
     add = ctx.writer.add
     cache: dict[int, list[tuple[str, str]]] = {}
 
@@ -155,7 +189,7 @@ def write_properties(ctx: GraphContext, element_ids: set[int], progress=None) ->
         key = definition.id()
         rows = cache.get(key)
         if rows is None:
-            rows = _definition_rows(ctx, definition, fmt)
+            rows = _definition_rows(ctx, definition, row_cache)
             cache[key] = rows
         return rows
 
@@ -165,15 +199,17 @@ def write_properties(ctx: GraphContext, element_ids: set[int], progress=None) ->
     rels = f.by_type("IfcRelDefinesByProperties")
     total = len(rels) or 1
     for i, rel in enumerate(rels):
-        definition = rel.RelatingPropertyDefinition
+        # IfcRelDefinesByProperties(GlobalId, OwnerHistory, Name, Description, RelatedObjects,
+        # RelatingPropertyDefinition), read by position for speed.
+        definition = rel[5]
         if definition is None or isinstance(definition, tuple) or not definition.is_a("IfcPropertySetDefinition"):
             continue
-        related = [o for o in rel.RelatedObjects or () if o.id() in element_ids]
+        related = [o for o in rel[4] or () if o.id() in element_ids]
         if not related:
             continue
         rows = rows_of(definition)
         for obj in related:
-            own_sets.setdefault(obj.id(), set()).add(definition.Name or "")
+            own_sets.setdefault(obj.id(), set()).add(definition[2] or "")
             subject = ctx.term(obj)
             for pred, node in rows:
                 add(subject, pred, node)

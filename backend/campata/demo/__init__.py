@@ -1,0 +1,1 @@
+"""The demo scene: a generated viaduct in the style of the paper's Volto Santo viaduct."""
