@@ -116,6 +116,7 @@ def require_role(required: Role):
         return user
 
     user_with_role.__name__ = f"{required.value}_user"
+    user_with_role.required_role = required  # type: ignore[attr-defined]  # read by access audits
     return user_with_role
 
 
