@@ -76,3 +76,89 @@ def declare_size(jpeg: bytes, width: int, height: int) -> bytes:
 @pytest.fixture
 def make_jpeg():
     return jpeg_bytes
+
+
+# ---- photos with a Campata pose, and a platform with the demo viaduct ------------------------------
+
+import shutil  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+CAMPATA_NS = "https://w3id.org/campata/ns#"
+
+
+def campata_xmp(lat, lon, alt, q, *, width=64, height=48, hfov=60.0, mode="rtk", pos_unc=0.02, head_unc=0.5,
+                capture="2026-12-14T10:21:07.250Z") -> bytes:
+    """An XMP packet in the pose format (backend/campata/images/format.py), for tests that need
+    photos at chosen poses; the client's writer is checked against the same reader by the vectors."""
+    fx = width / (2 * __import__("math").tan(__import__("math").radians(hfov) / 2))
+    attrs = {
+        "campata:PoseVersion": "1", "campata:Latitude": repr(lat), "campata:Longitude": repr(lon),
+        "campata:AltitudeMsl": repr(alt), "campata:CameraToEnuQx": repr(q["x"]), "campata:CameraToEnuQy": repr(q["y"]),
+        "campata:CameraToEnuQz": repr(q["z"]), "campata:CameraToEnuQw": repr(q["w"]),
+        "campata:ImageWidth": str(width), "campata:ImageHeight": str(height), "campata:Fx": repr(fx),
+        "campata:Fy": repr(fx), "campata:Cx": repr(width / 2), "campata:Cy": repr(height / 2),
+        "campata:RegistrationMode": mode, "campata:PositionUncertaintyM": repr(pos_unc),
+        "campata:HeadingUncertaintyDeg": repr(head_unc), "campata:CaptureTime": capture,
+    }
+    body = " ".join(f'{k}="{v}"' for k, v in attrs.items())
+    return (
+        '<?xpacket begin="\ufeff" id="W5M0MpCehiHzreSzNTczkc9d"?><x:xmpmeta xmlns:x="adobe:ns:meta/">'
+        '<rdf:RDF xmlns:rdf="http://www.w3.org/1999/02/22-rdf-syntax-ns#">'
+        f'<rdf:Description rdf:about="" xmlns:campata="{CAMPATA_NS}" {body}/></rdf:RDF></x:xmpmeta>'
+        '<?xpacket end="w"?>'
+    ).encode()
+
+
+def posed_jpeg(lat, lon, alt, q, *, seed=0, size=(64, 48), **kw) -> bytes:
+    """A JPEG at a pose; ``seed`` changes the pixels so that each test photo has its own hash."""
+    image = Image.new("RGB", size, (seed * 37 % 256, seed * 91 % 256, 120))
+    out = io.BytesIO()
+    image.save(out, format="JPEG", quality=90, xmp=campata_xmp(lat, lon, alt, q, width=size[0], height=size[1], **kw))
+    return out.getvalue()
+
+
+def _build_demo(data_dir: Path) -> dict:
+    from campata.config import Settings
+    from campata.demo.viaduct import write_viaduct
+    from campata.platform import open_platform
+    from campata.services import models as model_service
+    from campata.services import scenes as scene_service
+    from campata.services.uploads import spool_file
+
+    settings = Settings(data_dir=data_dir, secret_key="an-images-test-pepper")
+    platform = open_platform(settings, start_jobs=True, isolate_jobs=False)
+    try:
+        scene, _ = scene_service.ensure_scene(platform, "Volto Santo")
+        empty, _ = scene_service.ensure_scene(platform, "Empty scene")
+        path = write_viaduct(data_dir.parent / "viaduct.ifc", spans=2)
+        with open(path, "rb") as f:
+            received = spool_file(f, platform.tmp_dir, settings.max_ifc_upload_bytes, path.name)
+        model, _ = model_service.import_file(platform, scene.id, received, name="Volto Santo viaduct")
+        deadline = time.monotonic() + 120
+        while not platform.index.get_job(model.job_id).finished:
+            assert time.monotonic() < deadline, "the demo model did not parse in time"
+            time.sleep(0.1)
+        model = platform.index.get_model(model.id)
+        assert model.status == "ready", model.message
+        return {"scene_id": scene.id, "empty_scene_id": empty.id, "model_id": model.id,
+                "georeference": model.georeference}
+    finally:
+        platform.close()
+
+
+@pytest.fixture(scope="session")
+def demo_template(tmp_path_factory):
+    root = tmp_path_factory.mktemp("images-demo")
+    info = _build_demo(root / "data")
+    return root / "data", info
+
+
+@pytest.fixture
+def demo_data(demo_template, tmp_path):
+    """A fresh copy of a platform data directory holding the 2-span demo viaduct in 'Volto Santo'."""
+    template, info = demo_template
+    data_dir = tmp_path / "data"
+    shutil.copytree(template, data_dir)
+    return data_dir, dict(info)

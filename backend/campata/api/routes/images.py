@@ -1,3 +1,225 @@
-from fastapi import APIRouter
+"""Images: upload a photo with its pose (inspector); list photos by scene, element, time range and
+bounding box, read one photo's pose, placement, depicted elements and files (viewer)."""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+from typing import Annotated, Literal
+
+from fastapi import APIRouter, Query, Request, Response, status
+from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import JSONResponse, StreamingResponse
+from pydantic import BaseModel
+
+from campata.api.deps import InspectorUser, PlatformDep, ViewerUser
+from campata.images import service as image_service
+from campata.images.placement import PlacementError
+from campata.images.store import ClaimTimeoutError, ImageRecord
+from campata.images.validate import ImageRejectedError, ImageTooLargeError
+from campata.services.errors import InvalidUploadError, UploadTooLargeError
+from campata.services.models import iter_stream
+from campata.services.uploads import receive_multipart
 
 router = APIRouter(prefix="/api/images", tags=["images"])
+
+FileKind = Literal["original", "web", "thumbnail"]
+
+
+class DepictedPublic(BaseModel):
+    model_id: str
+    global_id: str
+    ifc_class: str | None
+    name: str | None
+    score: float
+    coverage: float
+    visibility: float
+    distance_m: float
+
+
+class ImagePublic(BaseModel):
+    id: str
+    """The SHA-256 of the original bytes."""
+    scene_id: str
+    status: Literal["registered", "unregistered"]
+    problem: str | None
+    filename: str
+    size_bytes: int
+    width_px: int
+    height_px: int
+    captured_at: str | None
+    uploaded_at: str
+    author: str | None
+    latitude_deg: float | None
+    longitude_deg: float | None
+    altitude_m: float | None
+    pose: dict | None
+    intrinsics: dict
+    placement: dict | None
+    depicts: list[DepictedPublic]
+    urls: dict[str, str]
+
+
+class ImageUploadPublic(ImagePublic):
+    created: bool
+
+
+class ImagesPublic(BaseModel):
+    data: list[ImagePublic]
+    count: int
+
+
+def _urls(platform, rec: ImageRecord) -> dict[str, str]:
+    out = {}
+    for kind in ("original", "web", "thumbnail"):
+        url = platform.lake.presigned_url(image_service.file_key(rec, kind))
+        out[kind] = url or f"/api/images/{rec.sha256}/file/{kind}"
+    return out
+
+
+def _public(platform, rec: ImageRecord, *, full: bool = True) -> dict:
+    return dict(
+        id=rec.sha256, scene_id=rec.scene_id, status=rec.status, problem=rec.problem, filename=rec.filename,
+        size_bytes=rec.size_bytes, width_px=rec.width_px, height_px=rec.height_px, captured_at=rec.captured_at,
+        uploaded_at=rec.uploaded_at, author=rec.author, latitude_deg=rec.lat, longitude_deg=rec.lon,
+        altitude_m=rec.alt, pose=rec.pose, intrinsics=rec.intrinsics, placement=rec.placement if full else None,
+        depicts=[DepictedPublic(**d.__dict__) for d in rec.depicts], urls=_urls(platform, rec),
+    )
+
+
+def _rejected(exc: ImageRejectedError) -> JSONResponse:
+    return JSONResponse({"detail": str(exc), "reason": exc.reason}, status_code=exc.status_code)
+
+
+_UPLOAD_FORM = {
+    "requestBody": {
+        "required": True,
+        "content": {
+            "multipart/form-data": {
+                "schema": {
+                    "type": "object",
+                    "required": ["file"],
+                    "properties": {
+                        "file": {"type": "string", "format": "binary", "description": "The JPEG photo."},
+                        "scene_id": {"type": "string",
+                                     "description": "Scene to put it in (default: the scene of the nearest model "
+                                                    "within 200 m of the photo's position)."},
+                    },
+                }
+            }
+        },
+    }
+}
+
+
+@router.post(
+    "",
+    status_code=status.HTTP_201_CREATED,
+    openapi_extra=_UPLOAD_FORM,
+    responses={200: {"description": "The same bytes were stored before: the existing record."},
+               413: {"description": "Over the byte or pixel limit."}, 415: {"description": "Not a JPEG."},
+               422: {"description": "A truncated or corrupt JPEG, or no scene can be chosen."},
+               503: {"description": "A store is unavailable; nothing was stored, retry."}},
+)
+async def create_image(request: Request, response: Response, platform: PlatformDep,
+                       user: InspectorUser) -> ImageUploadPublic:
+    limit = platform.settings.max_image_upload_bytes
+    declared = request.headers.get("content-length")
+    if declared and declared.isdigit() and int(declared) > limit + 64 * 1024:
+        return _rejected(ImageTooLargeError(f"the photo is larger than the limit of {limit} bytes"))
+    try:
+        received = await receive_multipart(request.headers.get("content-type"), request.stream(),
+                                           platform.tmp_dir, limit)
+    except UploadTooLargeError:
+        return _rejected(ImageTooLargeError(f"the photo is larger than the limit of {limit} bytes"))
+    except InvalidUploadError:
+        return _rejected(ImageRejectedError(
+            "send the photo as multipart/form-data with the JPEG in a part named 'file'"))
+    try:
+        data = received.path.read_bytes()
+    finally:
+        received.discard()
+    scene_id = (received.fields.get("scene_id") or "").strip() or None
+    try:
+        outcome = await run_in_threadpool(
+            image_service.ingest_image, platform, data, filename=received.filename or "photo.jpg",
+            scene_id=scene_id, author=user.name,
+        )
+    except ImageRejectedError as exc:
+        return _rejected(exc)
+    except ClaimTimeoutError as exc:
+        return JSONResponse({"detail": str(exc)}, status_code=503, headers={"Retry-After": "5"})
+    if not outcome.created:
+        response.status_code = status.HTTP_200_OK
+    response.headers["Location"] = f"/api/images/{outcome.record.sha256}"
+    return ImageUploadPublic(**_public(platform, outcome.record), created=outcome.created)
+
+
+def _epoch(value: datetime | None) -> float | None:
+    if value is None:
+        return None
+    return (value if value.tzinfo else value.replace(tzinfo=UTC)).timestamp()
+
+
+@router.get("")
+def read_images(
+    platform: PlatformDep,
+    user: ViewerUser,
+    scene_id: str | None = None,
+    element: Annotated[str | None, Query(description="IFC GlobalId of an element the photos depict.")] = None,
+    time_from: Annotated[datetime | None, Query(alias="from", description="Captured at or after (ISO 8601).")] = None,
+    time_to: Annotated[datetime | None, Query(alias="to", description="Captured at or before (ISO 8601).")] = None,
+    bbox: Annotated[str | None, Query(description="min_lon,min_lat,max_lon,max_lat (degrees WGS-84).")] = None,
+    status_: Annotated[Literal["registered", "unregistered"] | None, Query(alias="status")] = None,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 100,
+    offset: Annotated[int, Query(ge=0)] = 0,
+) -> ImagesPublic:
+    box = None
+    if bbox is not None:
+        try:
+            parts = [float(v) for v in bbox.split(",")]
+        except ValueError:
+            parts = []
+        if len(parts) != 4 or not (-90 <= parts[1] <= parts[3] <= 90) or not all(-180 <= parts[i] <= 180 for i in (0, 2)):
+            return JSONResponse(
+                {"detail": "bbox must be min_lon,min_lat,max_lon,max_lat in degrees with min_lat <= max_lat"},
+                status_code=422,
+            )
+        box = (parts[0], parts[1], parts[2], parts[3])
+    records, total = image_service.list_images(
+        platform, scene_id=scene_id, global_id=element, time_from_epoch=_epoch(time_from),
+        time_to_epoch=_epoch(time_to), bbox=box, status=status_, limit=limit, offset=offset,
+    )
+    return ImagesPublic(data=[ImagePublic(**_public(platform, r, full=False)) for r in records], count=total)
+
+
+@router.get("/{image_id}")
+def read_image(image_id: str, platform: PlatformDep, user: ViewerUser) -> ImagePublic:
+    return ImagePublic(**_public(platform, image_service.get_image(platform, image_id)))
+
+
+@router.get("/{image_id}/placement")
+def read_image_placement(
+    image_id: str,
+    platform: PlatformDep,
+    user: ViewerUser,
+    distance_m: Annotated[float, Query(gt=0, le=10_000, description="Quad distance along the optical axis.")] = 5.0,
+) -> dict:
+    rec = image_service.get_image(platform, image_id)
+    try:
+        placed = image_service.placement_at(platform, rec, distance_m)
+    except PlacementError as exc:
+        return JSONResponse({"detail": str(exc)}, status_code=422)
+    if placed is None:
+        return JSONResponse({"detail": "the photo has no orientation, so it has no placement"}, status_code=404)
+    return placed
+
+
+@router.get("/{image_id}/file/{kind}", response_class=StreamingResponse,
+            responses={200: {"content": {"image/jpeg": {}}}})
+def read_image_file(image_id: str, kind: FileKind, platform: PlatformDep, user: ViewerUser) -> StreamingResponse:
+    rec = image_service.get_image(platform, image_id)
+    stream = platform.lake.open(image_service.file_key(rec, kind))
+    headers = {"Cache-Control": "private, max-age=31536000, immutable"}
+    if kind == "original":
+        headers["Content-Disposition"] = f'inline; filename="{rec.sha256[:16]}.jpg"'
+    return StreamingResponse(iter_stream(stream), media_type="image/jpeg", headers=headers)

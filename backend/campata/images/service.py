@@ -1,0 +1,335 @@
+"""The images use cases: ingest a photo (validate, read its pose, place it, link it to elements,
+store it all-or-nothing) and query the registered photos.
+
+Ingest order, and what a failure at each step leaves behind (nothing):
+
+1. validate the JPEG (limits checked from the headers, then a full decode into the web copy and the
+   thumbnail): a rejection stores nothing;
+2. hash the bytes; an image already stored under that SHA-256 is returned as it is. Concurrent
+   uploads of the same bytes serialise on a claim in the index: the second waits and returns the
+   record the first wrote;
+3. read the metadata and the pose; choose the scene (given, or the scene of the nearest model
+   within S_max = 200 m); compute the placement and the element links for every georeferenced model
+   of that scene within S_max;
+4. write the three lake objects (content-addressed keys), then the graph (one INSERT DATA), then the
+   index rows (one transaction). A failure removes what the earlier steps wrote (lake objects that
+   cannot be removed because the lake is down are remembered and removed by a later ingest) and the
+   error goes up: store failures become a retryable 503.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import math
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass, fields
+from datetime import UTC, datetime
+from typing import TYPE_CHECKING
+
+from campata import vocab
+from campata.images import graph as image_graph
+from campata.images.linking import DEFAULT_MAX_RANGE_M, link_elements
+from campata.images.placement import DEFAULT_QUAD_DISTANCE_M, PlacementError, model_to_camera, placement
+from campata.images.pose import CameraPose, ImageMetadata, Intrinsics
+from campata.images.reader import read_metadata
+from campata.images.store import Depicted, ImageRecord, ImageStore
+from campata.images.validate import ImageRejectedError, make_renditions, open_jpeg
+from campata.index import utc_now
+from campata.services.errors import NotFoundError
+from campata.stores.lake.base import LakeError
+
+if TYPE_CHECKING:
+    from campata.index import ModelRecord
+    from campata.platform import Platform
+
+log = logging.getLogger(__name__)
+
+S_MAX_M = 200.0
+"""Proximity radius for choosing the scene and the models a photo is placed against (paper: S_max)."""
+
+
+class SceneRequiredError(ImageRejectedError):
+    reason = "scene-required"
+
+
+class ImageNotFoundError(NotFoundError):
+    def __init__(self, sha256: str):
+        super().__init__(f"no image with id {sha256!r}")
+
+
+@dataclass(frozen=True)
+class IngestOutcome:
+    record: ImageRecord
+    created: bool
+
+
+def lake_keys(sha256: str) -> dict[str, str]:
+    base = f"images/{sha256[:2]}/{sha256}"
+    return {"original": f"{base}/original.jpg", "web": f"{base}/web.jpg", "thumbnail": f"{base}/thumb.jpg"}
+
+
+_stores: dict[int, ImageStore] = {}
+_stores_lock = threading.Lock()
+
+
+def image_store(platform: Platform) -> ImageStore:
+    """The images' tables of this platform's index (created on first use)."""
+    key = id(platform.index)
+    with _stores_lock:
+        store = _stores.get(key)
+        if store is None or store.index is not platform.index:
+            store = ImageStore(platform.index)
+            _stores[key] = store
+        return store
+
+
+# ---- element boxes, cached per model version ----------------------------------------------------
+_boxes_cache: dict[tuple[int, str, str], object] = {}
+_boxes_lock = threading.Lock()
+
+
+def _model_boxes(platform: Platform, model: ModelRecord):
+    key = (id(platform.index), model.id, str(model.updated_at))
+    with _boxes_lock:
+        hit = _boxes_cache.get(key)
+    if hit is None:
+        hit = platform.index.element_boxes(model.id)
+        with _boxes_lock:
+            for k in [k for k in _boxes_cache if k[:2] == key[:2]]:
+                del _boxes_cache[k]
+            _boxes_cache[key] = hit
+    return hit
+
+
+def _georef(model: ModelRecord):
+    from campata.services.models import georef_from_dict
+
+    return None if not model.georeference else georef_from_dict(model.georeference)
+
+
+def _placed_models(platform: Platform, scene_id: str, pose: CameraPose) -> list[tuple[ModelRecord, object]]:
+    """Georeferenced models of the scene within S_max of the camera, nearest first."""
+    out = []
+    for near in platform.index.models_near(pose.latitude_deg, pose.longitude_deg, S_MAX_M):
+        model = near.model
+        if model.scene_id != scene_id or model.status != "ready":
+            continue
+        georef = _georef(model)
+        if georef is not None:
+            out.append((model, georef))
+    return out
+
+
+def _choose_scene(platform: Platform, scene_id: str | None, pose: CameraPose | None) -> str:
+    if scene_id is not None:
+        from campata.services.scenes import get_scene
+
+        return get_scene(platform, scene_id).id
+    if pose is None:
+        raise SceneRequiredError(
+            "the photo has no position, so no scene can be chosen for it: send scene_id to put it in "
+            "that scene's inbox"
+        )
+    near = platform.index.models_near(pose.latitude_deg, pose.longitude_deg, S_MAX_M, limit=1)
+    if not near:
+        raise SceneRequiredError(
+            f"no model lies within {S_MAX_M:g} m of the photo's position: send scene_id to choose its scene"
+        )
+    return near[0].model.scene_id
+
+
+def _iso(dt: datetime | None) -> tuple[str | None, float | None]:
+    if dt is None:
+        return None, None
+    if dt.tzinfo is None:
+        return dt.isoformat(timespec="milliseconds"), dt.replace(tzinfo=UTC).timestamp()
+    utc = dt.astimezone(UTC)
+    return utc.isoformat(timespec="milliseconds").replace("+00:00", "Z"), utc.timestamp()
+
+
+def link_photo(
+    platform: Platform,
+    pose: CameraPose,
+    intrinsics: Intrinsics,
+    models: list[tuple[ModelRecord, object]],
+    max_range_m: float = DEFAULT_MAX_RANGE_M,
+) -> list[Depicted]:
+    """Elements of the given models the photo shows, best first."""
+    out: list[Depicted] = []
+    for model, georef in models:
+        boxes = _model_boxes(platform, model)
+        if len(boxes) == 0:
+            continue
+        a, b, _ = model_to_camera(pose, georef)
+        for link in link_elements(boxes.min_xyz, boxes.max_xyz, a, b, intrinsics, max_range_m=max_range_m):
+            i = link.index
+            out.append(Depicted(model.id, boxes.global_ids[i], boxes.ifc_classes[i], boxes.names[i],
+                                link.score, link.coverage, link.visibility, link.distance_m))
+    out.sort(key=lambda d: (-d.score, d.distance_m))
+    return out
+
+
+def _prepare(
+    platform: Platform,
+    data: bytes,
+    sha256: str,
+    meta: ImageMetadata,
+    *,
+    filename: str,
+    scene_id: str | None,
+    author: str | None,
+) -> ImageRecord:
+    pose = meta.pose
+    scene = _choose_scene(platform, scene_id, pose)
+    intrinsics = meta.intrinsics
+    captured_at, captured_epoch = _iso(meta.captured_at)
+    depicts: list[Depicted] = []
+    placed = None
+    if pose is not None and pose.q_cameraToEnu is not None:
+        models = _placed_models(platform, scene, pose)
+        try:
+            placed = placement(pose, intrinsics, [(m.id, g) for m, g in models], DEFAULT_QUAD_DISTANCE_M)
+        except PlacementError:
+            placed = None
+        depicts = link_photo(platform, pose, intrinsics, models)
+    keys = lake_keys(sha256)
+    return ImageRecord(
+        sha256=sha256, scene_id=scene, status="registered" if pose is not None else "unregistered",
+        problem=meta.pose_problem, filename=filename, size_bytes=len(data), width_px=meta.width_px,
+        height_px=meta.height_px, captured_at=captured_at, captured_epoch=captured_epoch,
+        uploaded_at=utc_now(), author=author,
+        lat=pose.latitude_deg if pose else None, lon=pose.longitude_deg if pose else None,
+        alt=pose.altitude_m if pose else None, pose=pose.to_json() if pose else None,
+        intrinsics=intrinsics.to_json(), placement=placed, original_key=keys["original"],
+        web_key=keys["web"], thumb_key=keys["thumbnail"], depicts=depicts,
+    )
+
+
+def _remove_objects(platform: Platform, store: ImageStore, sha256: str, keys: list[str]) -> None:
+    left = []
+    for key in keys:
+        try:
+            platform.lake.delete(key)
+        except LakeError:
+            left.append(key)
+    if left:
+        log.warning("could not remove %d lake objects of image %s; noted for later removal", len(left), sha256)
+        store.note_orphans(sha256, left)
+
+
+def sweep_orphans(platform: Platform, store: ImageStore) -> int:
+    """Remove lake objects earlier failed ingests left behind (unless their image got stored since)."""
+    removed = 0
+    for key, sha in store.orphans():
+        if store.exists(sha):
+            store.forget_orphan(key)
+            continue
+        try:
+            platform.lake.delete(key)
+        except LakeError:
+            return removed
+        store.forget_orphan(key)
+        removed += 1
+    return removed
+
+
+def ingest_image(
+    platform: Platform,
+    data: bytes,
+    *,
+    filename: str = "photo.jpg",
+    scene_id: str | None = None,
+    author: str | None = None,
+    on_stage: Callable[[str], None] | None = None,
+) -> IngestOutcome:
+    """Validate, register and store one photo (module docstring). All-or-nothing."""
+    settings = platform.settings
+    image = open_jpeg(data, max_bytes=settings.max_image_upload_bytes, max_pixels=settings.max_image_pixels)
+    sha256 = hashlib.sha256(data).hexdigest()
+    store = image_store(platform)
+    existing = store.get(sha256)
+    if existing is not None:
+        return IngestOutcome(existing, False)
+    meta = read_metadata(image)
+    renditions = make_renditions(image)
+    record = _prepare(platform, data, sha256, meta, filename=filename, scene_id=scene_id, author=author)
+    metadata_json = {"exif": meta.exif, "xmp": meta.xmp, "make": meta.make, "model": meta.model,
+                     "pose_problem": meta.pose_problem}
+    with store.claim(sha256) as mine:
+        if not mine:
+            stored = store.get(sha256)
+            assert stored is not None
+            return IngestOutcome(stored, False)
+        written: list[str] = []
+        triples: list[str] | None = None
+        try:
+            for key, body in (
+                (record.web_key, renditions.web_jpeg),
+                (record.thumb_key, renditions.thumb_jpeg),
+                (record.original_key, data),
+            ):
+                written.append(key)
+                platform.lake.put_bytes(key, body, "image/jpeg")
+            urls = {"original": platform.lake.url(record.original_key), "web": platform.lake.url(record.web_key),
+                    "thumbnail": platform.lake.url(record.thumb_key)}
+            author_iri = vocab.user_iri(author) if author else None
+            triples = image_graph.image_triples(record, metadata=metadata_json, urls=urls, author_iri=author_iri)
+            platform.graph.update(image_graph.insert_data(record.scene_id, triples))
+            try:
+                store.insert(record)
+            except BaseException:
+                platform.graph.update(image_graph.delete_data(record.scene_id, triples))
+                raise
+        except BaseException:
+            _remove_objects(platform, store, sha256, written)
+            raise
+    try:
+        sweep_orphans(platform, store)
+    except Exception:  # noqa: BLE001 - best effort, the next ingest tries again
+        log.exception("sweeping orphaned image objects failed")
+    stored = store.get(sha256)
+    assert stored is not None
+    return IngestOutcome(stored, True)
+
+
+# ---- queries --------------------------------------------------------------------------------------
+
+
+def get_image(platform: Platform, sha256: str) -> ImageRecord:
+    rec = image_store(platform).get(sha256)
+    if rec is None:
+        raise ImageNotFoundError(sha256)
+    return rec
+
+
+def list_images(platform: Platform, **filters) -> tuple[list[ImageRecord], int]:
+    return image_store(platform).query(**filters)
+
+
+def pose_from_json(d: dict) -> CameraPose:
+    names = {f.name for f in fields(CameraPose)}
+    values = {k: v for k, v in d.items() if k in names}
+    values["notes"] = tuple(values.get("notes") or ())
+    return CameraPose(**values)
+
+
+def intrinsics_from_json(d: dict) -> Intrinsics:
+    names = {f.name for f in fields(Intrinsics)}
+    return Intrinsics(**{k: v for k, v in d.items() if k in names})
+
+
+def placement_at(platform: Platform, rec: ImageRecord, distance_m: float) -> dict | None:
+    """The photo's placement with the quad at ``distance_m`` along the optical axis."""
+    if rec.pose is None or rec.pose.get("q_cameraToEnu") is None:
+        return None
+    if not (math.isfinite(distance_m) and distance_m > 0):
+        raise PlacementError("distance_m must be a positive number of metres")
+    pose = pose_from_json(rec.pose)
+    models = _placed_models(platform, rec.scene_id, pose)
+    return placement(pose, intrinsics_from_json(rec.intrinsics), [(m.id, g) for m, g in models], distance_m)
+
+
+def file_key(rec: ImageRecord, kind: str) -> str:
+    return {"original": rec.original_key, "web": rec.web_key, "thumbnail": rec.thumb_key}[kind]

@@ -1,0 +1,284 @@
+"""The images' tables in the platform index (SQLite at ``settings.index_path``).
+
+Derived data for fast queries (by scene, element, time range, bounding box); the scene graphs hold
+the same facts as the record of truth. ``image_claims`` serialises concurrent ingests of the same
+bytes across threads and processes; ``image_orphans`` remembers lake objects a failed ingest could
+not remove (the lake was down), so a later ingest removes them.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import Any
+
+from campata.index import Index
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS images (
+    sha256        TEXT PRIMARY KEY,
+    scene_id      TEXT NOT NULL,
+    status        TEXT NOT NULL,          -- registered | unregistered
+    problem       TEXT,                   -- why unregistered
+    filename      TEXT NOT NULL,
+    size_bytes    INTEGER NOT NULL,
+    width_px      INTEGER NOT NULL,
+    height_px     INTEGER NOT NULL,
+    captured_at   TEXT,                   -- ISO 8601 as the file states it (UTC when it says so)
+    captured_epoch REAL,                  -- seconds since 1970 (a time without offset read as UTC)
+    uploaded_at   TEXT NOT NULL,
+    author        TEXT,
+    lat REAL, lon REAL, alt REAL,
+    pose_json      TEXT,
+    intrinsics_json TEXT NOT NULL,
+    placement_json TEXT,
+    original_key  TEXT NOT NULL,
+    web_key       TEXT NOT NULL,
+    thumb_key     TEXT NOT NULL
+);
+CREATE INDEX IF NOT EXISTS images_by_scene ON images (scene_id, captured_epoch);
+CREATE INDEX IF NOT EXISTS images_by_time ON images (captured_epoch);
+CREATE INDEX IF NOT EXISTS images_by_lat ON images (lat, lon);
+CREATE TABLE IF NOT EXISTS image_depicts (
+    sha256     TEXT NOT NULL,
+    model_id   TEXT NOT NULL,
+    global_id  TEXT NOT NULL,
+    ifc_class  TEXT,
+    name       TEXT,
+    score      REAL NOT NULL,
+    coverage   REAL NOT NULL,
+    visibility REAL NOT NULL,
+    distance_m REAL NOT NULL,
+    PRIMARY KEY (sha256, model_id, global_id)
+) WITHOUT ROWID;
+CREATE INDEX IF NOT EXISTS image_depicts_by_element ON image_depicts (global_id);
+CREATE TABLE IF NOT EXISTS image_claims (
+    sha256     TEXT PRIMARY KEY,
+    claimed_at REAL NOT NULL
+);
+CREATE TABLE IF NOT EXISTS image_orphans (
+    key      TEXT PRIMARY KEY,
+    sha256   TEXT NOT NULL,
+    noted_at REAL NOT NULL
+);
+"""
+
+CLAIM_STALE_S = 300.0
+"""A claim older than this belongs to a process that died; it may be taken over."""
+
+
+@dataclass(frozen=True)
+class Depicted:
+    model_id: str
+    global_id: str
+    ifc_class: str | None
+    name: str | None
+    score: float
+    coverage: float
+    visibility: float
+    distance_m: float
+
+
+@dataclass(frozen=True)
+class ImageRecord:
+    sha256: str
+    scene_id: str
+    status: str
+    problem: str | None
+    filename: str
+    size_bytes: int
+    width_px: int
+    height_px: int
+    captured_at: str | None
+    captured_epoch: float | None
+    uploaded_at: str
+    author: str | None
+    lat: float | None
+    lon: float | None
+    alt: float | None
+    pose: dict | None
+    intrinsics: dict
+    placement: dict | None
+    original_key: str
+    web_key: str
+    thumb_key: str
+    depicts: list[Depicted] = field(default_factory=list)
+
+
+_COLUMNS = (
+    "sha256, scene_id, status, problem, filename, size_bytes, width_px, height_px, captured_at, captured_epoch, "
+    "uploaded_at, author, lat, lon, alt, pose_json, intrinsics_json, placement_json, original_key, web_key, thumb_key"
+)
+
+
+def _loads(text: str | None) -> Any:
+    return None if text is None else json.loads(text)
+
+
+def _record(row: sqlite3.Row, depicts: list[Depicted]) -> ImageRecord:
+    return ImageRecord(
+        sha256=row["sha256"], scene_id=row["scene_id"], status=row["status"], problem=row["problem"],
+        filename=row["filename"], size_bytes=row["size_bytes"], width_px=row["width_px"],
+        height_px=row["height_px"], captured_at=row["captured_at"], captured_epoch=row["captured_epoch"],
+        uploaded_at=row["uploaded_at"], author=row["author"], lat=row["lat"], lon=row["lon"], alt=row["alt"],
+        pose=_loads(row["pose_json"]), intrinsics=_loads(row["intrinsics_json"]),
+        placement=_loads(row["placement_json"]), original_key=row["original_key"], web_key=row["web_key"],
+        thumb_key=row["thumb_key"], depicts=depicts,
+    )
+
+
+class ClaimTimeoutError(Exception):
+    """Another ingest of the same bytes holds the claim for too long (retryable)."""
+
+
+class ImageStore:
+    """Access to the images' tables through the platform's :class:`~campata.index.Index` connections."""
+
+    def __init__(self, index: Index):
+        self.index = index
+        # An autocommit connection: each CREATE ... IF NOT EXISTS commits on its own.
+        index.read().executescript(SCHEMA)
+
+    # ---- records -------------------------------------------------------------------------------
+    def get(self, sha256: str) -> ImageRecord | None:
+        db = self.index.read()
+        row = db.execute(f"SELECT {_COLUMNS} FROM images WHERE sha256 = ?", (sha256,)).fetchone()
+        if row is None:
+            return None
+        return _record(row, self.depicts(sha256))
+
+    def exists(self, sha256: str) -> bool:
+        return self.index.read().execute("SELECT 1 FROM images WHERE sha256 = ?", (sha256,)).fetchone() is not None
+
+    def depicts(self, sha256: str) -> list[Depicted]:
+        rows = self.index.read().execute(
+            "SELECT model_id, global_id, ifc_class, name, score, coverage, visibility, distance_m"
+            " FROM image_depicts WHERE sha256 = ? ORDER BY score DESC, distance_m", (sha256,)
+        ).fetchall()
+        return [Depicted(*tuple(r)) for r in rows]
+
+    def insert(self, rec: ImageRecord) -> None:
+        """One transaction: the image row, its element links, and the release of its claim."""
+        with self.index.write() as db:
+            db.execute(
+                f"INSERT INTO images ({_COLUMNS}) VALUES ({','.join('?' * 21)})",
+                (
+                    rec.sha256, rec.scene_id, rec.status, rec.problem, rec.filename, rec.size_bytes,
+                    rec.width_px, rec.height_px, rec.captured_at, rec.captured_epoch, rec.uploaded_at,
+                    rec.author, rec.lat, rec.lon, rec.alt,
+                    None if rec.pose is None else json.dumps(rec.pose),
+                    json.dumps(rec.intrinsics),
+                    None if rec.placement is None else json.dumps(rec.placement),
+                    rec.original_key, rec.web_key, rec.thumb_key,
+                ),
+            )
+            db.executemany(
+                "INSERT INTO image_depicts VALUES (?,?,?,?,?,?,?,?,?)",
+                [(rec.sha256, d.model_id, d.global_id, d.ifc_class, d.name, d.score, d.coverage, d.visibility,
+                  d.distance_m) for d in rec.depicts],
+            )
+            db.execute("DELETE FROM image_claims WHERE sha256 = ?", (rec.sha256,))
+
+    def query(
+        self,
+        *,
+        scene_id: str | None = None,
+        global_id: str | None = None,
+        time_from_epoch: float | None = None,
+        time_to_epoch: float | None = None,
+        bbox: tuple[float, float, float, float] | None = None,
+        status: str | None = None,
+        limit: int = 100,
+        offset: int = 0,
+    ) -> tuple[list[ImageRecord], int]:
+        """Records matching every given filter, newest capture first, and the total count.
+        ``bbox`` is (min_lon, min_lat, max_lon, max_lat) in degrees."""
+        where, args = [], []
+        if scene_id is not None:
+            where.append("i.scene_id = ?")
+            args.append(scene_id)
+        if global_id is not None:
+            where.append("i.sha256 IN (SELECT sha256 FROM image_depicts WHERE global_id = ?)")
+            args.append(global_id)
+        if time_from_epoch is not None:
+            where.append("i.captured_epoch >= ?")
+            args.append(time_from_epoch)
+        if time_to_epoch is not None:
+            where.append("i.captured_epoch <= ?")
+            args.append(time_to_epoch)
+        if bbox is not None:
+            min_lon, min_lat, max_lon, max_lat = bbox
+            where.append("i.lat BETWEEN ? AND ?")
+            args += [min_lat, max_lat]
+            if min_lon <= max_lon:
+                where.append("i.lon BETWEEN ? AND ?")
+                args += [min_lon, max_lon]
+            else:  # across the antimeridian
+                where.append("(i.lon >= ? OR i.lon <= ?)")
+                args += [min_lon, max_lon]
+        if status is not None:
+            where.append("i.status = ?")
+            args.append(status)
+        clause = (" WHERE " + " AND ".join(where)) if where else ""
+        db = self.index.read()
+        total = db.execute(f"SELECT COUNT(*) FROM images i{clause}", args).fetchone()[0]
+        rows = db.execute(
+            f"SELECT {', '.join('i.' + c.strip() for c in _COLUMNS.split(','))} FROM images i{clause}"
+            " ORDER BY i.captured_epoch IS NULL, i.captured_epoch DESC, i.uploaded_at DESC LIMIT ? OFFSET ?",
+            [*args, limit, offset],
+        ).fetchall()
+        return [_record(r, self.depicts(r["sha256"])) for r in rows], total
+
+    def known_hashes(self) -> set[str]:
+        return {r[0] for r in self.index.read().execute("SELECT sha256 FROM images")}
+
+    # ---- claims ----------------------------------------------------------------------------------
+    @contextmanager
+    def claim(self, sha256: str, *, wait_s: float = 60.0, poll_s: float = 0.02) -> Iterator[bool]:
+        """Exclusive right to ingest ``sha256``. Yields False when the image got stored meanwhile (by
+        the claim's previous holder): the caller then returns the existing record."""
+        deadline = time.monotonic() + wait_s
+        while True:
+            with self.index.write() as db:
+                if db.execute("SELECT 1 FROM images WHERE sha256 = ?", (sha256,)).fetchone():
+                    got, stored = False, True
+                else:
+                    stored = False
+                    row = db.execute("SELECT claimed_at FROM image_claims WHERE sha256 = ?", (sha256,)).fetchone()
+                    now = time.time()
+                    got = row is None or now - row[0] > CLAIM_STALE_S
+                    if got:
+                        db.execute("INSERT OR REPLACE INTO image_claims VALUES (?, ?)", (sha256, now))
+            if stored:
+                yield False
+                return
+            if got:
+                break
+            if time.monotonic() > deadline:
+                raise ClaimTimeoutError(f"another upload of image {sha256[:12]} is still in progress")
+            time.sleep(poll_s)
+        try:
+            yield True
+        finally:
+            with self.index.write() as db:
+                db.execute("DELETE FROM image_claims WHERE sha256 = ?", (sha256,))
+
+    # ---- orphans ---------------------------------------------------------------------------------
+    def note_orphans(self, sha256: str, keys: list[str]) -> None:
+        with self.index.write() as db:
+            db.executemany(
+                "INSERT OR REPLACE INTO image_orphans VALUES (?, ?, ?)", [(k, sha256, time.time()) for k in keys]
+            )
+
+    def orphans(self, limit: int = 50) -> list[tuple[str, str]]:
+        return [tuple(r) for r in self.index.read().execute(
+            "SELECT key, sha256 FROM image_orphans ORDER BY noted_at LIMIT ?", (limit,)
+        )]
+
+    def forget_orphan(self, key: str) -> None:
+        with self.index.write() as db:
+            db.execute("DELETE FROM image_orphans WHERE key = ?", (key,))
