@@ -133,6 +133,8 @@ def generate_trajectory(
         dv = (v_cmd - v) * (dt / 0.8)
         dv = max(-ACCEL_LIMIT_MPS2 * dt, min(ACCEL_LIMIT_MPS2 * dt, dv))
         v += dv
+        if v_cmd == 0.0 and v < 0.02:
+            v = 0.0  # feet planted: a person stands still, they do not creep
         if moving[k]:
             walked_time += dt
             if walked_time >= next_turn:

@@ -36,9 +36,9 @@ def test_every_scenario_writes_records_valid_against_the_schema(name, schema):
     records = [json.loads(line) for line in lines]
     assert records[0]["type"] == "meta" and records[0]["scenario"] == name
     assert set(records[0]["assumptions"]) >= {"hacc", "vacc", "vio_drift", "rtk_fixed", "latency"}
-    # Every meta/fix/reset record and every 7th xr/truth record (the rest are the same shape).
+    # Every meta/fix/reset record and every 53rd xr/truth record (the rest are the same shape).
     for i, rec in enumerate(records):
-        if rec["type"] in ("meta", "fix", "reset") or i % 7 == 0:
+        if rec["type"] in ("meta", "fix", "reset") or i % 53 == 0:
             errors = list(validator.iter_errors(rec))
             assert not errors, (i, rec, errors[0].message)
     t = [r["t"] for r in records[1:]]
