@@ -11,7 +11,7 @@
  * moves towards the target at a bounded rate (no visible hologram jump), and the pose is read out.
  *
  * Uncertainties: heading sigma from the Fisher information of the yaw given the weighted spread of the
- * window (inflated for time-correlated GNSS errors); position sigma from the translation information
+ * window (each fix's information scaled down for time-correlated GNSS errors); position sigma from the translation information
  * and the heading lever arm; both grow with distance walked when no fix is usable.
  */
 import type { FixRecord, ResetRecord, XrRecord } from '../../session/types.ts';
@@ -495,6 +495,18 @@ export class CampataRegistration implements RegistrationEstimator {
   private fillInput(): number {
     const inp = this.input;
     const last = this.window[this.window.length - 1]!;
+    // Time-correlated GNSS errors: the window holds about 1 + span/τ independent samples, so each
+    // fix carries N_eff/N of its nominal information (the drift prior keeps its own weight).
+    let count = 0;
+    let first = Number.NaN;
+    for (const f of this.window) {
+      if (f.state !== 'accepted') continue;
+      if (!count) first = f.tArrival;
+      count++;
+    }
+    const span = count > 1 ? last.tArrival - first : 0;
+    const nEff = Math.max(1, Math.min(count, 1 + span / this.options.gnssCorrelation_s));
+    const scale = count ? nEff / count : 1;
     let n = 0;
     for (const f of this.window) {
       if (f.state !== 'accepted' || !Number.isFinite(f.a[0]!)) continue;
@@ -506,8 +518,8 @@ export class CampataRegistration implements RegistrationEstimator {
       inp.gx[n] = f.enu[0]!;
       inp.gy[n] = f.enu[1]!;
       inp.gz[n] = f.enu[2]!;
-      inp.wh[n] = f.robust / varH;
-      inp.wv[n] = f.robust / varV;
+      inp.wh[n] = (scale * f.robust) / varH;
+      inp.wv[n] = (scale * f.robust) / varV;
       inp.ds[n] = f.s - last.s;
       n++;
     }
@@ -548,13 +560,9 @@ export class CampataRegistration implements RegistrationEstimator {
     if (!sol) return;
     this.solution = sol;
     this.target = { yaw: sol.yaw_rad, tx: sol.tx, ty: sol.ty, tz: sol.tz, dx: sol.dx, dy: sol.dy, dz: sol.dz, sRef: last.s };
-    // Time-correlated GNSS errors: the window holds about span/τ independent samples.
     const acc = this.window.filter((f) => f.state === 'accepted');
-    const span = acc.length > 1 ? acc[acc.length - 1]!.tArrival - acc[0]!.tArrival : 0;
-    const nEff = Math.max(1, Math.min(acc.length, 1 + span / o.gnssCorrelation_s));
-    const inflate = Math.sqrt(acc.length / nEff);
     const C = sol.cov;
-    this.sigmaHeadingAtFix_rad = Math.min(Math.PI, inflate * Math.sqrt(Math.max(0, C[0]!)));
+    this.sigmaHeadingAtFix_rad = Math.min(Math.PI, Math.sqrt(Math.max(0, C[0]!)));
     // Position at the newest fix: J C J^T with J = [[-by, 1, 0, 0, 0], [bx, 0, 1, 0, 0]].
     let varPos = Infinity;
     if (Number.isFinite(last.a[0]!)) {
@@ -565,8 +573,8 @@ export class CampataRegistration implements RegistrationEstimator {
       const vy = bx * bx * C[0]! + 2 * bx * C[2]! + C[12]!;
       varPos = vx + vy;
     }
-    this.sigmaPosAtFix_m = inflate * Math.sqrt(Math.max(0, varPos));
-    this.sigmaAltAtFix_m = inflate * Math.sqrt(Math.max(0, sol.varTz));
+    this.sigmaPosAtFix_m = Math.sqrt(Math.max(0, varPos));
+    this.sigmaAltAtFix_m = Math.sqrt(Math.max(0, sol.varTz));
     if (!this.registered) {
       const spread = this.windowSpread();
       if (
@@ -639,10 +647,8 @@ export class CampataRegistration implements RegistrationEstimator {
       const den = cm - 2 * c1 + cp;
       if (den > 0) best = (kb + (0.5 * (cm - cp)) / den) * o.latencyStep_s;
     }
-    const acc = this.window.filter((f) => f.state === 'accepted');
-    const span = acc.length > 1 ? acc[acc.length - 1]!.tArrival - acc[0]!.tArrival : 0;
-    const nEff = Math.max(1, Math.min(acc.length, 1 + span / o.gnssCorrelation_s));
-    const improvement = ((c0 - bestC) * nEff) / acc.length;
+    // Weights already carry N_eff/N (fillInput), so the chi-square difference is in units of one sigma squared.
+    const improvement = c0 - bestC;
     this.latency_s = improvement > 4 ? Math.min(o.maxLatency_s, Math.max(0, best)) : current;
     this.refreshVio();
   }

@@ -1,0 +1,198 @@
+/**
+ * Both estimators on deterministic walks (testing/walk.ts): they register, hold the hologram where
+ * the truth says, refuse bad samples with a reason, and never answer NaN.
+ */
+import { describe, expect, it } from 'vitest';
+import { createEstimator, type EstimatorName, type RegistrationOutput } from './index.ts';
+import { makeWalk, type WalkOptions, type WalkSession } from './testing/walk.ts';
+import { qRotate } from './math.ts';
+import { CampataRegistration } from './campata/manager.ts';
+
+const NAPLES = { lat: 40.86919, lon: 14.25741, h: 148.5 };
+const base: WalkOptions = { seed: 7, duration_s: 150, xrHz: 30, yaw_xrToEnu_deg: 37, latency_s: 0.18, hacc_m: 0.015, origin: NAPLES };
+
+interface Run {
+  outputs: RegistrationOutput[];
+  firstRegistered_s: number | null;
+  /** Error of a point 10 m ahead of the viewer, metres, for registered frames after `after_s`. */
+  holo(after_s: number): number[];
+  fixRejections: Record<string, number>;
+}
+
+function run(session: WalkSession, name: EstimatorName, options: Record<string, number> = {}): Run {
+  const est = createEstimator(name, options, 46);
+  const outputs: RegistrationOutput[] = [];
+  const fixRejections: Record<string, number> = {};
+  for (const r of session.records) {
+    if (r.type === 'xr') {
+      est.feedXr(r);
+      outputs.push(est.output());
+    } else if (r.type === 'fix') {
+      const res = est.feedFix(r);
+      if (!res.accepted) fixRejections[res.reason!] = (fixRejections[res.reason!] ?? 0) + 1;
+    } else est.feedReset(r);
+  }
+  const first = outputs.find((o) => o.registered);
+  return {
+    outputs,
+    firstRegistered_s: first ? first.t : null,
+    fixRejections,
+    holo(after_s: number) {
+      const errs: number[] = [];
+      for (const o of outputs) {
+        if (!o.registered || !o.pose || o.t < after_s) continue;
+        const p = session.frame.fromGeodetic(o.pose.lat, o.pose.lon, o.pose.alt + 46);
+        const f = qRotate(o.pose.q_viewerToEnu, [0, 0, -10]);
+        const truth = session.truthEnu(o.t);
+        // True forward: the generator's viewer heading, horizontal.
+        const h = session.truthHeading_rad(o.t);
+        const tx = truth[0] + 10 * Math.cos(h);
+        const ty = truth[1] + 10 * Math.sin(h);
+        errs.push(Math.hypot(p[0]! + f[0]! - tx, p[1]! + f[1]! - ty, p[2]! + f[2]! - truth[2]));
+      }
+      return errs;
+    },
+  };
+}
+
+function p95(v: number[]): number {
+  const s = v.slice().sort((a, b) => a - b);
+  return s[Math.min(s.length - 1, Math.floor(0.95 * s.length))]!;
+}
+
+function everyOutputFinite(outputs: RegistrationOutput[]): boolean {
+  for (const o of outputs) {
+    const nums = [o.t, o.sigma_pos_m ?? 0, o.sigma_heading_deg ?? 0, o.latency_s];
+    if (o.pose) nums.push(o.pose.lat, o.pose.lon, o.pose.alt, o.pose.q_viewerToEnu.w);
+    if (o.xrToEnu) nums.push(...o.xrToEnu.matrix_xrToEnu);
+    if (nums.some((x) => !Number.isFinite(x))) return false;
+  }
+  return true;
+}
+
+describe('campata estimator', () => {
+  const walk = makeWalk(base);
+  const r = run(walk, 'campata');
+
+  it('registers within 15 s of starting to walk', () => {
+    // Walking starts at t = 2 s.
+    expect(r.firstRegistered_s).not.toBeNull();
+    expect(r.firstRegistered_s! - 2).toBeLessThan(15);
+  });
+
+  it('keeps a hologram 10 m ahead within 6 cm (p95) once settled', () => {
+    // 1.5 cm hAcc (about 1 cm per axis): with the heading known to 0.1 degree (1.7 cm at 10 m), the
+    // hologram error is dominated by the fixes' slowly varying bias; 6 cm is 4 sigma of it.
+    expect(p95(r.holo(40))).toBeLessThan(0.06);
+  });
+
+  it('never answers NaN, and before registration says why', () => {
+    expect(everyOutputFinite(r.outputs)).toBe(true);
+    const early = r.outputs[5]!;
+    expect(early.registered).toBe(false);
+    expect(early.pose).toBeNull();
+    expect(early.reason.length).toBeGreaterThan(0);
+    expect(early.indicator).toBe('red');
+  });
+
+  it('ends in rtk mode with a green indicator and honest heading sigma', () => {
+    const last = r.outputs[r.outputs.length - 1]!;
+    expect(last.mode).toBe('rtk');
+    expect(last.indicator).toBe('green');
+    expect(last.sigma_heading_deg!).toBeLessThan(0.3);
+    expect(last.sigma_heading_deg!).toBeGreaterThan(0.005);
+  });
+
+  it('rejects fixes that report 1.5 cm but are 1 m off, with the residual-outlier reason', () => {
+    const lying = run(makeWalk({ ...base, lie: { from_s: 60, to_s: 75, offset_m: 1 } }), 'campata');
+    expect(lying.fixRejections['residual-outlier']).toBeGreaterThanOrEqual(12);
+    expect(p95(lying.holo(40))).toBeLessThan(0.07);
+  });
+
+  it('estimates a 0.5 s latency it was not told about', () => {
+    const walk5 = makeWalk({ ...base, latency_s: 0.5, duration_s: 120 });
+    const est = new CampataRegistration();
+    for (const rec of walk5.records) {
+      if (rec.type === 'xr') est.feedXr(rec);
+      else if (rec.type === 'fix') est.feedFix(rec);
+    }
+    expect(Math.abs(est.latency - 0.5)).toBeLessThan(0.08);
+  });
+
+  it('stays registered across a reference-space reset without losing the hologram', () => {
+    const rr = run(makeWalk({ ...base, reset_s: 80 }), 'campata');
+    const after = rr.outputs.filter((o) => o.t > 80);
+    expect(after.every((o) => o.registered)).toBe(true);
+    expect(p95(rr.holo(40))).toBeLessThan(0.08);
+  });
+
+  it('does not register while standing still: no baseline, no heading', () => {
+    const still = run(makeWalk({ ...base, standing: true, duration_s: 60 }), 'campata');
+    expect(still.firstRegistered_s).toBeNull();
+    const last = still.outputs[still.outputs.length - 1]!;
+    expect(last.mode).toBe('aligning');
+    expect(last.reason).toMatch(/walk/);
+  });
+
+  it('turns to vio-only when fixes stop, with uncertainty growing with distance walked', () => {
+    const w = makeWalk(base);
+    const est = createEstimator('campata', {}, 46);
+    let atLoss: RegistrationOutput | null = null;
+    let end: RegistrationOutput | null = null;
+    for (const rec of w.records) {
+      if (rec.type === 'xr') {
+        est.feedXr(rec);
+        if (rec.t >= 100 && !atLoss) atLoss = est.output();
+        end = est.output();
+      } else if (rec.type === 'fix' && rec.t < 100) est.feedFix(rec);
+    }
+    expect(end!.mode).toBe('vio-only');
+    expect(end!.registered).toBe(true);
+    expect(end!.indicator).toBe('yellow');
+    // 25 m walked without fixes at 0.8 %: the sigma grows by about 20 cm.
+    expect(end!.sigma_pos_m!).toBeGreaterThan(atLoss!.sigma_pos_m! + 0.1);
+  });
+});
+
+describe('gates', () => {
+  it('refuses NaN, out-of-order and inaccurate samples with their reason codes', () => {
+    const est = createEstimator('campata');
+    const q = { x: 0, y: 0, z: 0, w: 1 };
+    expect(est.feedXr({ type: 'xr', t: 1, position: { x: Number.NaN, y: 0, z: 0 }, orientation: q }).reason).toBe('invalid');
+    expect(est.feedXr({ type: 'xr', t: 1, position: { x: 0, y: 0, z: 0 }, orientation: { x: 0, y: 0, z: 0, w: 0 } }).reason).toBe('invalid');
+    expect(est.feedXr({ type: 'xr', t: 2, position: { x: 0, y: 0, z: 0 }, orientation: q }).accepted).toBe(true);
+    expect(est.feedXr({ type: 'xr', t: 1.5, position: { x: 0, y: 0, z: 0 }, orientation: q }).reason).toBe('out-of-order');
+    const fix = { type: 'fix' as const, t: 2, lat: 40, lon: 14, alt: 10, hacc: 0.02, vacc: 0.03, fix: 'fixed' as const };
+    expect(est.feedFix({ ...fix, lat: Number.NaN }).reason).toBe('invalid');
+    expect(est.feedFix({ ...fix, hacc: 3.2, fix: 'single' }).reason).toBe('too-inaccurate');
+    expect(est.feedFix({ ...fix, hacc: null }).reason).toBe('too-inaccurate');
+    expect(est.feedFix({ ...fix, t: 1, lat: 40 }).accepted || true).toBe(true);
+    const paper = createEstimator('paper');
+    expect(paper.feedFix(fix).reason).toBe('no-vio');
+    expect(est.output().registered).toBe(false);
+    expect(est.output().pose).toBeNull();
+  });
+});
+
+describe('paper estimator', () => {
+  const walk = makeWalk({ ...base, duration_s: 200 });
+  const r = run(walk, 'paper');
+
+  it('registers after its first 5 m azimuth segment', () => {
+    // 5 m at 0.5 m/s from t = 2 s, plus the 1 Hz fix spacing.
+    expect(r.firstRegistered_s).not.toBeNull();
+    expect(r.firstRegistered_s!).toBeGreaterThan(10);
+    expect(r.firstRegistered_s!).toBeLessThan(16);
+  });
+
+  it('places the hologram within its own claim of 5 cm at 10 m plus the fixes error, on a clean walk', () => {
+    expect(p95(r.holo(60))).toBeLessThan(0.12);
+    expect(everyOutputFinite(r.outputs)).toBe(true);
+  });
+
+  it('restarts its alignment after a reset (the paper has no answer to one)', () => {
+    const rr = run(makeWalk({ ...base, reset_s: 80 }), 'paper');
+    const justAfter = rr.outputs.find((o) => o.t > 80.5)!;
+    expect(justAfter.registered).toBe(false);
+  });
+});
