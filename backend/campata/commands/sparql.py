@@ -16,14 +16,14 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from campata.api.routes.sparql import is_update, leading_keyword, query_form
 from campata.config import Settings
 from campata.stores.graph.base import (
     GraphStoreError,
-    QueryForm,
     ResultFormat,
     SparqlSyntaxError,
     SparqlTimeoutError,
+    SparqlUpdateNotAllowedError,
+    query_form,
 )
 
 _FORMATS = {
@@ -93,17 +93,20 @@ def sparql(
 ) -> None:
     """Run a SPARQL query over the knowledge graph and print the answer."""
     text = _query_text(query)
-    if is_update(text):
+    try:
+        form = query_form(text)
+    except SparqlUpdateNotAllowedError as error:
         raise _fail(
-            f"SPARQL Update ({leading_keyword(text)}) is refused: this command is read-only; "
-            "the knowledge graph changes through the platform (campata import-ifc, the API)"
-        )
-    form = query_form(text) or QueryForm.SELECT
-    tabular = form in (QueryForm.SELECT, QueryForm.ASK)
+            f"{error}; this command is read-only: the knowledge graph changes through the platform "
+            "(campata import-ifc, the API)"
+        ) from None
+    except SparqlSyntaxError as error:
+        raise _fail(f"SPARQL syntax error: {error}") from None
+    tabular = not form.returns_graph
     name = output_format.lower()
     if name == "table":
         result_format = ResultFormat.JSON if tabular else ResultFormat.TURTLE
-    elif name in _FORMATS and (_FORMATS[name] in (ResultFormat.TURTLE, ResultFormat.NTRIPLES)) != tabular:
+    elif name in _FORMATS and ResultFormat.fits(form, _FORMATS[name]):
         result_format = _FORMATS[name]
     else:
         choices = "table, json, xml, csv, tsv" if tabular else "table, turtle, ntriples"

@@ -132,12 +132,3 @@ def live_endpoint(graph_store: GraphStore, sparql_settings: Settings) -> Iterato
         if hasattr(app.state, "auth_store"):
             app.state.auth_store.close()
 
-
-# TEMPORARY (development only): the embedded store until the shared graph_store fixture lands.
-@pytest.fixture
-def graph_store(tmp_path: Path) -> Iterator[GraphStore]:
-    from campata.stores.graph.embedded import EmbeddedGraphStore
-
-    store = EmbeddedGraphStore(tmp_path / "graph")
-    yield store
-    store.close()

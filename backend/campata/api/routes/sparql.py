@@ -22,7 +22,6 @@ time limit (503). Every request needs a viewer token.
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 from urllib.parse import parse_qsl
 
@@ -41,6 +40,8 @@ from campata.stores.graph.base import (
     ResultFormat,
     SparqlSyntaxError,
     SparqlTimeoutError,
+    SparqlUpdateNotAllowedError,
+    query_form,
 )
 
 router = APIRouter(prefix="", tags=["sparql"])
@@ -52,61 +53,6 @@ MAX_URL_QUERY_BYTES = 16 * 1024
 
 TRUNCATED_HEADER = "Campata-Results-Truncated"
 LIMIT_HEADER = "Campata-Result-Limit"
-
-# ---- what kind of request is this? ------------------------------------------------------------
-
-_PROLOGUE = re.compile(
-    r"""(?: \s+                              # whitespace
-          | \#[^\n\r]*                       # comment (SPARQL 1.1 Query §19.4)
-          | BASE \s* <[^>]*>                 # BaseDecl   [5]
-          | PREFIX \s* [^\s:<>]* : \s* <[^>]*>  # PrefixDecl [6]
-        )*""",
-    re.IGNORECASE | re.VERBOSE,
-)
-_KEYWORD = re.compile(r"[A-Za-z]+")
-
-_QUERY_KEYWORDS = {form.value: form for form in QueryForm}
-UPDATE_KEYWORDS = frozenset({"INSERT", "DELETE", "LOAD", "CLEAR", "DROP", "CREATE", "ADD", "MOVE", "COPY", "WITH"})
-"""First keywords of the SPARQL 1.1 Update operations (SPARQL 1.1 Update §3, grammar rules [30]-[41])."""
-
-
-def leading_keyword(text: str) -> str | None:
-    """The first keyword after the prologue (BASE/PREFIX declarations and comments), upper-cased.
-
-    >>> leading_keyword("PREFIX ex: <http://example.org/#>  # a comment\\n select * {}")
-    'SELECT'
-    >>> leading_keyword("BASE <http://x/> prefix : <http://y/> INSERT DATA {}")
-    'INSERT'
-    >>> leading_keyword("  { ?s ?p ?o }") is None
-    True
-    """
-    text = text.lstrip("\ufeff")
-    position = _PROLOGUE.match(text).end()
-    keyword = _KEYWORD.match(text, position)
-    return keyword.group(0).upper() if keyword else None
-
-
-def query_form(text: str) -> QueryForm | None:
-    """SELECT, ASK, CONSTRUCT or DESCRIBE, or None when the text starts with something else.
-
-    >>> query_form("ASK { ?s ?p ?o }")
-    <QueryForm.ASK: 'ASK'>
-    >>> query_form("DROP ALL") is None
-    True
-    """
-    return _QUERY_KEYWORDS.get(leading_keyword(text) or "")
-
-
-def is_update(text: str) -> bool:
-    """True when the text is a SPARQL 1.1 Update request rather than a query.
-
-    >>> is_update("PREFIX dct: <http://purl.org/dc/terms/> DELETE WHERE { ?s dct:title ?t }")
-    True
-    >>> is_update("SELECT ?delete WHERE { ?delete ?p ?o }")
-    False
-    """
-    return leading_keyword(text) in UPDATE_KEYWORDS
-
 
 # ---- content negotiation ------------------------------------------------------------------------
 
@@ -165,7 +111,7 @@ def negotiate(form: QueryForm, accept: str | None, format_name: str | None = Non
     <ResultFormat.TSV: 'text/tab-separated-values'>
     """
     offers: list[tuple[str, ResultFormat | str]] = list(
-        _TABULAR_OFFERS if form in (QueryForm.SELECT, QueryForm.ASK) else _GRAPH_OFFERS
+        _GRAPH_OFFERS if form.returns_graph else _TABULAR_OFFERS
     )
     if format_name:
         wanted = _FORMAT_NAMES.get(format_name.strip().lower(), format_name.strip().lower())
@@ -208,7 +154,7 @@ class ProtocolRequest:
 
 def _read_only_refusal(what: str) -> str:
     return (
-        f"{what} is refused: this SPARQL endpoint is read-only. The knowledge graph changes through "
+        f"{what} is refused: this SPARQL endpoint is read-only; the knowledge graph changes through "
         "the platform API (scenes, models and images under /api)"
     )
 
@@ -356,18 +302,16 @@ async def read_sparql(request: Request, user: ViewerUser, graph: GraphDep, setti
         raise HTTPException(
             status.HTTP_413_CONTENT_TOO_LARGE, detail=f"queries are limited to {MAX_QUERY_BYTES} bytes"
         )
-    if is_update(text):
-        raise _bad_request(_read_only_refusal(f"SPARQL Update ({leading_keyword(text)})"))
-
-    form = query_form(text)
     try:
-        # Unrecognised text goes to the store as a SELECT so that its parser names the error.
-        result_format = negotiate(form or QueryForm.SELECT, request.headers.get("accept"), protocol.first("format"))
+        form = query_form(text)
+    except SparqlUpdateNotAllowedError as error:
+        raise _bad_request(f"{error}; {_read_only_refusal('SPARQL Update')}") from None
+    except SparqlSyntaxError as error:
+        raise _bad_request(f"SPARQL syntax error: {error}") from None
+    try:
+        result_format = negotiate(form, request.headers.get("accept"), protocol.first("format"))
     except NotAcceptableError as error:
-        if form is None:
-            result_format = ResultFormat.JSON
-        else:
-            raise HTTPException(status.HTTP_406_NOT_ACCEPTABLE, detail=str(error)) from None
+        raise HTTPException(status.HTTP_406_NOT_ACCEPTABLE, detail=str(error)) from None
     timeout_s = _timeout_s(settings, protocol.first("timeout"))
     limit = settings.sparql_result_limit
 
@@ -390,8 +334,6 @@ async def read_sparql(request: Request, user: ViewerUser, graph: GraphDep, setti
             headers={"Retry-After": "5"},
         ) from None
 
-    if form is None:  # the store accepted text whose form we could not read: answer what it ran
-        form = result.form
     headers = {
         "Vary": "Accept",
         LIMIT_HEADER: str(limit),
