@@ -14,7 +14,6 @@ reports the object's real size with type ``application/octet-stream`` and no has
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import json
 import os
 import tempfile
@@ -22,6 +21,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import BinaryIO
 
+from ._streams import HashingReader, SourceReadError
 from .base import Lake, LakeError, ObjectInfo, ObjectNotFoundError
 from .keys import validate_key, validate_prefix
 
@@ -49,8 +49,7 @@ class FilesystemLake(Lake):
         validate_key(key)
         target = self._objects / key
         self._check_no_clash(key, target)
-        digest = hashlib.sha256()
-        size = 0
+        reader = HashingReader(data)
         try:
             fd, tmp_name = tempfile.mkstemp(dir=self._tmp, prefix="put-")
         except OSError as error:
@@ -58,18 +57,19 @@ class FilesystemLake(Lake):
         tmp = Path(tmp_name)
         try:
             with os.fdopen(fd, "wb") as out:
-                while chunk := data.read(CHUNK_BYTES):
-                    digest.update(chunk)
+                while chunk := reader.read(CHUNK_BYTES):
                     out.write(chunk)
-                    size += len(chunk)
                 out.flush()
                 os.fsync(out.fileno())
                 inode = os.fstat(out.fileno()).st_ino
             target.parent.mkdir(parents=True, exist_ok=True)
             os.replace(tmp, target)
             _fsync_dir(target.parent)
-            info = ObjectInfo(key=key, size=size, content_type=content_type, sha256=digest.hexdigest())
+            info = ObjectInfo(key=key, size=reader.size, content_type=content_type, sha256=reader.digest.hexdigest())
             self._write_meta(key, info, inode)
+        except SourceReadError as error:
+            tmp.unlink(missing_ok=True)
+            raise error.original from None  # the caller's stream failed, not the lake
         except OSError as error:
             tmp.unlink(missing_ok=True)
             raise LakeError(f"writing {key!r} to the lake failed: {error}") from error

@@ -14,6 +14,11 @@ metadata ``x-amz-meta-sha256``. S3 takes metadata before the body, so:
   server-side to its key with the hash (CopyObject, multipart copy past 5 GiB) and the staging
   object removed.
 
+Parts go one at a time (``num_parallel_uploads=1``): the client's parallel mode queues parts
+without bound when the stream is faster than the network, so memory would grow with the object; one
+at a time, a put holds about three parts in memory (the part, the client's copies of it) whatever
+the object's size.
+
 Either way the key receives the complete object in one step: readers see the old object or the new
 one. Staging keys start with a dot, which :mod:`.keys` never accepts, so they never appear in
 :meth:`S3Lake.list`; a process killed mid-upload may leave one behind (a bucket lifecycle rule on
@@ -22,7 +27,6 @@ one. Staging keys start with a dot, which :mod:`.keys` never accepts, so they ne
 
 from __future__ import annotations
 
-import hashlib
 import io
 import uuid
 from collections.abc import Iterator
@@ -35,6 +39,7 @@ from minio.commonconfig import REPLACE, CopySource
 from minio.deleteobjects import DeleteObject
 from minio.error import MinioException, S3Error
 
+from ._streams import HashingReader, SourceReadError
 from .base import Lake, LakeError, ObjectInfo, ObjectNotFoundError
 from .keys import validate_key, validate_prefix
 
@@ -70,6 +75,7 @@ class S3Lake(Lake):
         self.bucket = bucket
         self.part_size = part_size
         http = urllib3.PoolManager(
+            maxsize=4,
             timeout=urllib3.Timeout(connect=connect_timeout_s, read=read_timeout_s),
             retries=urllib3.Retry(total=2, backoff_factor=0.2, status_forcelist=(500, 502, 503, 504)),
         )
@@ -101,33 +107,42 @@ class S3Lake(Lake):
             if length is not None:
                 return self._put_known_length(key, data, length, content_type)
             return self._put_streamed(key, data, content_type)
+        except SourceReadError as error:
+            raise error.original from None  # the caller's stream failed, not the lake
         except (MinioException, urllib3.exceptions.HTTPError, OSError, ValueError) as error:
             self._fail(f"writing {key!r}", error)
 
     def _put_known_length(self, key: str, data: BinaryIO, length: int, content_type: str) -> ObjectInfo:
         start = data.tell()
-        digest = hashlib.sha256()
-        while chunk := data.read(_READ_BUFFER_BYTES):
-            digest.update(chunk)
+        first_pass = HashingReader(data)
+        while first_pass.read(_READ_BUFFER_BYTES):
+            pass
         data.seek(start)
-        sha256 = digest.hexdigest()
+        sha256 = first_pass.digest.hexdigest()
         self._client.put_object(
             self.bucket,
             key,
-            data,
+            HashingReader(data),  # for its error handling; the hash is known already
             length,
             content_type=content_type,
             metadata={SHA256_METADATA: sha256},
             part_size=self.part_size,
+            num_parallel_uploads=1,
         )
         return ObjectInfo(key=key, size=length, content_type=content_type, sha256=sha256)
 
     def _put_streamed(self, key: str, data: BinaryIO, content_type: str) -> ObjectInfo:
         staging = f"{STAGING_PREFIX}{uuid.uuid4().hex}"
-        reader = _HashingReader(data)
+        reader = HashingReader(data)
         try:
             self._client.put_object(
-                self.bucket, staging, reader, -1, content_type=content_type, part_size=self.part_size
+                self.bucket,
+                staging,
+                reader,
+                -1,
+                content_type=content_type,
+                part_size=self.part_size,
+                num_parallel_uploads=1,
             )
             sha256 = reader.digest.hexdigest()
             self._client.copy_object(
@@ -262,21 +277,6 @@ class S3Lake(Lake):
     def _fail(self, action: str, error: BaseException) -> NoReturn:
         detail = f"{error.code}: {error.message}" if isinstance(error, S3Error) else f"{type(error).__name__}: {error}"
         raise LakeError(f"{action} in S3 bucket {self.bucket!r} at {self.endpoint} failed ({detail})") from error
-
-
-class _HashingReader:
-    """Reads through ``stream`` while computing its SHA-256 and size."""
-
-    def __init__(self, stream: BinaryIO) -> None:
-        self._stream = stream
-        self.digest = hashlib.sha256()
-        self.size = 0
-
-    def read(self, size: int = -1) -> bytes:
-        chunk = self._stream.read(size)
-        self.digest.update(chunk)
-        self.size += len(chunk)
-        return chunk
 
 
 class _ResponseStream(io.RawIOBase):
