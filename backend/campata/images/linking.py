@@ -4,7 +4,9 @@ axis-aligned bounding boxes in the model frame. Pure numpy, vectorised over all 
 For each element box:
 
 - **coverage**: the fraction of the box inside the frustum, measured on a 3 x 3 x 3 lattice of cell
-  centres (each stands for 1/27 of the box volume) between the near plane and ``max_range_m``;
+  centres (each stands for 1/27 of the box volume) between the near plane and ``max_range_m``, or the
+  share of the image the element fills when that is larger (a deck slab seen from below is mostly
+  outside the frustum, yet fills the photo);
 - **visibility**: the fraction of the camera rays that reach the box and hit it first. Rays are a
   regular grid over the image plus one ray through each candidate's in-frustum centroid (so small
   elements between grid rays still get tested). Ray-box hits are exact slab tests (Kay & Kajiya,
@@ -124,8 +126,8 @@ def link_elements(
     distance = np.linalg.norm((nearest - cam_model) @ a.T, axis=1)
     contains_camera = np.all((cam_model >= lo) & (cam_model <= hi), axis=1)
 
-    sel = (coverage > 0) & (distance <= max_range_m)
-    if not np.any(sel):
+    in_range = distance <= max_range_m
+    if not np.any(in_range):
         return []
 
     # 3. Visibility by first hits of camera rays (model frame).
@@ -134,17 +136,16 @@ def link_elements(
     vs = (np.arange(nv) + 0.5) * (h / nv)
     uu, vv = np.meshgrid(us, vs)
     grid_dirs_cam = np.column_stack(((uu.ravel() - cx) / fx, -(vv.ravel() - cy) / fy, -np.ones(uu.size)))
-    # One extra ray through the centroid of each candidate's in-frustum lattice points.
+    # One extra ray through the centroid of each box's in-frustum lattice points.
     weights = inside[..., None].astype(float)
     centroid_cam = (pc * weights).sum(axis=1) / np.maximum(weights.sum(axis=1), 1.0)
-    sel_idx = np.nonzero(sel)[0]
-    extra_dirs_cam = centroid_cam[sel_idx] / np.maximum(-centroid_cam[sel_idx, 2:3], 1e-9)
+    lat_idx = np.nonzero((coverage > 0) & in_range)[0]
+    extra_dirs_cam = centroid_cam[lat_idx] / np.maximum(-centroid_cam[lat_idx, 2:3], 1e-9)
     dirs_cam = np.vstack((grid_dirs_cam, extra_dirs_cam))
     dirs_model = dirs_cam @ a_inv.T
     # Occluders: candidate boxes that do not contain the camera.
-    occ = ~contains_camera
     t = _slab_hits(cam_model, dirs_model, lo, hi)
-    t[:, ~occ] = np.inf
+    t[:, contains_camera] = np.inf
     # Rays have unit depth in the camera frame, so t is the depth in metres of the hit.
     t = np.where(t <= max_range_m, t, np.inf)
     first = np.argmin(t, axis=1)
@@ -157,20 +158,23 @@ def link_elements(
     # The centroid ray decides for boxes no grid ray reached, and rescues boxes it sees first.
     extra_first = first[n_grid:]
     extra_hit = hit_any[n_grid:]
-    for k, i in enumerate(sel_idx):
+    for k, i in enumerate(lat_idx):
         seen = bool(extra_hit[k] and extra_first[k] == i)
         if np.isnan(visibility[i]):
             visibility[i] = 1.0 if seen else 0.0
         elif visibility[i] == 0.0 and seen:
             visibility[i] = 1.0 / (reached[i] + 1.0)
     visibility = np.where(contains_camera, 1.0, np.nan_to_num(visibility, nan=0.0))
+    # A box larger than the view can have no lattice point inside it and still fill the photo:
+    # the share of the image it fills (first hits of grid rays) counts as coverage too.
+    coverage = np.maximum(coverage, won / n_grid)
 
     proximity = np.clip(1.0 - distance / max_range_m, 0.0, 1.0)
     score = coverage * visibility * proximity
+    keep_idx = np.nonzero(in_range & (coverage > 0) & (visibility > 0) & (score >= MIN_SCORE))[0]
     links = [
         Link(int(cand[i]), float(score[i]), float(coverage[i]), float(visibility[i]), float(distance[i]))
-        for i in sel_idx
-        if visibility[i] > 0 and score[i] >= MIN_SCORE
+        for i in keep_idx
     ]
     links.sort(key=lambda link: (-link.score, link.distance_m))
     return links

@@ -1,0 +1,47 @@
+"""``campata import-images``: a folder of photos into a scene, resumable, with a summary."""
+
+from __future__ import annotations
+
+import pytest
+from typer.testing import CliRunner
+
+from campata.cli import app
+
+from .conftest import jpeg_bytes
+from .test_api import pier_photo
+
+
+@pytest.fixture
+def env(demo_data, monkeypatch):
+    data_dir, info = demo_data
+    monkeypatch.setenv("CAMPATA_DATA_DIR", str(data_dir))
+    monkeypatch.setenv("CAMPATA_SECRET_KEY", "an-images-test-pepper")
+    return info
+
+
+def test_import_images_registers_files_and_says_why_others_are_not(env, tmp_path):
+    photos = tmp_path / "photos"
+    (photos / "day1").mkdir(parents=True)
+    (photos / "day1" / "pier.JPG").write_bytes(pier_photo(env, seed=21)[0])
+    (photos / "day1" / "no-gps.jpg").write_bytes(jpeg_bytes())
+    (photos / "broken.jpeg").write_bytes(b"\xff\xd8\xff\xe0 cut short")
+    (photos / "notes.txt").write_text("not a photo")
+    result = CliRunner().invoke(app, ["import-images", str(photos), "--scene", "Volto Santo", "--author", "ines"])
+    assert result.exit_code == 0, result.output
+    out = result.output
+    assert "registered 1, unregistered 1, rejected 1, already imported 0" in out
+    assert "day1/pier.JPG: campata-xmp" in out
+    assert "day1/no-gps.jpg: no position in the metadata" in out
+    assert "broken.jpeg: corrupt-jpeg" in out or "broken.jpeg: truncated-jpeg" in out
+    assert "notes.txt" not in out
+
+    # Resumable: a second run skips what is stored and imports only the new file.
+    (photos / "day1" / "pier-2.jpg").write_bytes(pier_photo(env, seed=22)[0])
+    again = CliRunner().invoke(app, ["import-images", str(photos), "--scene", "Volto Santo"])
+    assert again.exit_code == 0, again.output
+    assert "registered 1, unregistered 0, rejected 1, already imported 2" in again.output
+
+
+def test_import_images_refuses_a_missing_folder(env, tmp_path):
+    result = CliRunner().invoke(app, ["import-images", str(tmp_path / "nope"), "--scene", "Volto Santo"])
+    assert result.exit_code != 0
