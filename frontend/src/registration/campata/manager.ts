@@ -492,11 +492,12 @@ export class CampataRegistration implements RegistrationEstimator {
   }
 
   /** Build the solver input from accepted window fixes with the current robust weights. */
-  private fillInput(): number {
+  private fillInput(forSigmas = false): number {
     const inp = this.input;
     const last = this.window[this.window.length - 1]!;
-    // Time-correlated GNSS errors: the window holds about 1 + span/τ independent samples, so each
-    // fix carries N_eff/N of its nominal information (the drift prior keeps its own weight).
+    // Time-correlated GNSS errors: the window holds about 1 + span/τ independent samples, so for the
+    // uncertainties each fix carries N_eff/N of its nominal information (the drift prior keeps its
+    // own weight). The estimate itself uses the nominal weights (the best linear estimate either way).
     let count = 0;
     let first = Number.NaN;
     for (const f of this.window) {
@@ -506,7 +507,7 @@ export class CampataRegistration implements RegistrationEstimator {
     }
     const span = count > 1 ? last.tArrival - first : 0;
     const nEff = Math.max(1, Math.min(count, 1 + span / this.options.gnssCorrelation_s));
-    const scale = count ? nEff / count : 1;
+    const scale = forSigmas && count ? nEff / count : 1;
     let n = 0;
     for (const f of this.window) {
       if (f.state !== 'accepted' || !Number.isFinite(f.a[0]!)) continue;
@@ -528,8 +529,8 @@ export class CampataRegistration implements RegistrationEstimator {
   }
 
   /** Closed-form start, then the drift-aware Gauss-Newton solve. */
-  private solveOnce(): DriftAlignment | null {
-    if (this.fillInput() === 0) return null;
+  private solveOnce(forSigmas = false): DriftAlignment | null {
+    if (this.fillInput(forSigmas) === 0) return null;
     const start = solveAlignment(this.input);
     if (!start) return null;
     return solveAlignmentDrift(this.input, start, this.options.driftFraction, this.options.driftVerticalFraction);
@@ -561,7 +562,7 @@ export class CampataRegistration implements RegistrationEstimator {
     this.solution = sol;
     this.target = { yaw: sol.yaw_rad, tx: sol.tx, ty: sol.ty, tz: sol.tz, dx: sol.dx, dy: sol.dy, dz: sol.dz, sRef: last.s };
     const acc = this.window.filter((f) => f.state === 'accepted');
-    const C = sol.cov;
+    const C = (this.solveOnce(true) ?? sol).cov;
     this.sigmaHeadingAtFix_rad = Math.min(Math.PI, Math.sqrt(Math.max(0, C[0]!)));
     // Position at the newest fix: J C J^T with J = [[-by, 1, 0, 0, 0], [bx, 0, 1, 0, 0]].
     let varPos = Infinity;
@@ -647,8 +648,11 @@ export class CampataRegistration implements RegistrationEstimator {
       const den = cm - 2 * c1 + cp;
       if (den > 0) best = (kb + (0.5 * (cm - cp)) / den) * o.latencyStep_s;
     }
-    // Weights already carry N_eff/N (fillInput), so the chi-square difference is in units of one sigma squared.
-    const improvement = c0 - bestC;
+    // Correlated errors: the chi-square difference counts N/N_eff times too much.
+    const acc = this.window.filter((f) => f.state === 'accepted');
+    const span = acc.length > 1 ? acc[acc.length - 1]!.tArrival - acc[0]!.tArrival : 0;
+    const nEff = Math.max(1, Math.min(acc.length, 1 + span / o.gnssCorrelation_s));
+    const improvement = ((c0 - bestC) * nEff) / acc.length;
     this.latency_s = improvement > 4 ? Math.min(o.maxLatency_s, Math.max(0, best)) : current;
     this.refreshVio();
   }
