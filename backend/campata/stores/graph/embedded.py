@@ -207,7 +207,7 @@ class EmbeddedGraphStore(GraphStore):
                 if isinstance(data, (str, os.PathLike)):
                     store.bulk_load(path=os.fspath(data), format=ox_format, to_graph=graph)
                 else:
-                    store.bulk_load(data, format=ox_format, to_graph=graph)
+                    store.bulk_load(_SizeBoundReader(data), format=ox_format, to_graph=graph)
             except (SyntaxError, ValueError) as error:
                 raise RdfSyntaxError(f"invalid {ox_format.name} for graph <{graph_iri}>: {error}") from None
             except OSError as error:
@@ -314,6 +314,31 @@ def _named_node(iri: str) -> ox.NamedNode:
 def _iri(iri: str) -> str:
     """``<iri>`` for SPARQL text, validated by pyoxigraph so it cannot break out of the brackets."""
     return str(_named_node(iri))
+
+
+class _SizeBoundReader:
+    """Never hands pyoxigraph more bytes than it asked for.
+
+    pyoxigraph 0.5.13 panics, aborting the whole process, when a Python ``read(n)`` returns more
+    than ``n`` bytes (python/src/io.rs: "range end index ... out of range for slice"). Streams from
+    the network or from user code may do exactly that, so every stream goes through this.
+    """
+
+    def __init__(self, stream: BinaryIO) -> None:
+        self._stream = stream
+        self._pending = b""
+
+    def readable(self) -> bool:
+        return True
+
+    def read(self, size: int = -1) -> bytes:
+        if size is None or size < 0:
+            data, self._pending = self._pending + (self._stream.read() or b""), b""
+            return data
+        if not self._pending:
+            self._pending = self._stream.read(size) or b""
+        data, self._pending = self._pending[:size], self._pending[size:]
+        return bytes(data)
 
 
 def _without_tracebacks(error: BaseException) -> BaseException:
