@@ -1,0 +1,46 @@
+/**
+ * Test page for the RTK connection: the real Web Bluetooth code path (connection.ts) wired to a
+ * button, with the parsed fixes and the status exposed on `window.campataRtk` and in the DOM.
+ * URL parameters tune the connection: mode, fallback (ms), reconnect (initial delay, ms), chunk.
+ */
+
+import type { FixRecord } from '../../src/session/types.ts';
+import { RtkConnection, type RtkStatus } from '../../src/rtk/connection.ts';
+
+const params = new URLSearchParams(location.search);
+const fixes: FixRecord[] = [];
+const statuses: RtkStatus[] = [];
+const statusLine = document.querySelector('#status') as HTMLElement;
+const list = document.querySelector('#fixes') as HTMLElement;
+
+const rtk = new RtkConnection({
+  mode: (params.get('mode') as 'auto' | 'notify' | 'poll' | null) ?? 'auto',
+  notifyFallback_ms: Number(params.get('fallback') ?? 3000),
+  reconnect: { initialDelay_ms: Number(params.get('reconnect') ?? 500), factor: 2, maxDelay_ms: 30_000 },
+  rtcmChunk_bytes: Number(params.get('chunk') ?? 20),
+  record: true,
+  onFix(fix) {
+    fixes.push(fix);
+    const item = document.createElement('li');
+    item.textContent = `${fix.fix} ${fix.lat.toFixed(9)} ${fix.lon.toFixed(9)} hAcc ${fix.hacc ?? '-'}`;
+    list.append(item);
+  },
+  onStatus(status) {
+    statuses.push(status);
+    statusLine.textContent = status.text;
+    statusLine.dataset.state = status.state;
+  },
+});
+
+declare global {
+  interface Window {
+    campataRtk: { fixes: FixRecord[]; statuses: RtkStatus[]; connection: RtkConnection };
+  }
+}
+window.campataRtk = { fixes, statuses, connection: rtk };
+
+void RtkConnection.support().then((support) => {
+  (document.querySelector('#support') as HTMLElement).textContent = support.ok ? 'Web Bluetooth available.' : support.reason;
+});
+document.querySelector('#connect')?.addEventListener('click', () => void rtk.requestAndConnect());
+document.querySelector('#disconnect')?.addEventListener('click', () => void rtk.disconnect());

@@ -1,0 +1,60 @@
+import { expect, test } from '@playwright/test';
+import { gnssLog, referenceDecode } from '../src/rtk/test-support.ts';
+import { EmulatedReceiver } from './support/emulated-receiver.ts';
+
+const NUS = '6e400001-b5a3-f393-e0a9-e50e24dcca9e';
+const NUS_RX = '6e400002-b5a3-f393-e0a9-e50e24dcca9e';
+const NUS_TX = '6e400003-b5a3-f393-e0a9-e50e24dcca9e';
+
+function chunks(bytes: Uint8Array, sizes: number[]): Uint8Array[] {
+  const out: Uint8Array[] = [];
+  let i = 0;
+  for (let k = 0; i < bytes.length; k++) {
+    const n = sizes[k % sizes.length] as number;
+    out.push(bytes.subarray(i, i + n));
+    i += n;
+  }
+  return out;
+}
+
+test('a NUS receiver streaming UBX gives the page the fixes pyubx2 decodes', async ({ browser, page }) => {
+  await page.goto('/e2e/pages/rtk.html?fallback=150');
+  const receiver = await EmulatedReceiver.create(browser, page, {
+    address: '09:09:09:09:09:01', name: 'ZED-F9P NUS',
+    services: [{ uuid: NUS, characteristics: [
+      { uuid: NUS_TX, properties: { read: true, notify: true } },
+      { uuid: NUS_RX, properties: { write: true, writeWithoutResponse: true } },
+    ] }],
+  });
+  const log = gnssLog('gpsd-testlogs/ublox-zed-f9p-hp.log');
+  const reference = referenceDecode('gpsd-testlogs/ublox-zed-f9p-hp.log');
+
+  await page.click('#connect');
+  await expect(page.locator('#status')).toHaveAttribute('data-state', 'connected');
+  receiver.feed(NUS_TX, chunks(log, [20, 97, 3, 180, 244, 1, 64]));
+  await expect.poll(() => page.evaluate(() => window.campataRtk.fixes.length), { timeout: 30_000 }).toBe(reference.pvt.length);
+  const fixes = await page.evaluate(() => window.campataRtk.fixes);
+  // The first epoch goes out on its NAV-PVT alone (the stream has not shown NAV-HPPOSLLH yet);
+  // every later one carries the high-precision position of its NAV-HPPOSLLH.
+  expect(Math.abs(fixes[0]!.lat - reference.pvt[0]!.lat)).toBeLessThan(1e-9);
+  const hppos = reference.hppos;
+  fixes.slice(1).forEach((fix, i) => {
+    const ref = hppos[i + 1]!;
+    expect(Math.abs(fix.lat - ref.lat)).toBeLessThan(1e-9);
+    expect(Math.abs(fix.lon - ref.lon)).toBeLessThan(1e-9);
+    expect(Math.abs((fix.alt_ellipsoid as number) - ref.height_mm / 1000)).toBeLessThan(1e-6);
+    expect(Math.abs((fix.hacc as number) - ref.hAcc_mm / 1000)).toBeLessThan(1e-6);
+    expect(fix.fix).toBe('single');
+  });
+  const status = await page.evaluate(() => window.campataRtk.connection.status);
+  expect(status).toMatchObject({ state: 'connected', transport: 'nus', mode: 'poll', fix: 'single' });
+  expect(status.messagesPerSecond).toBeGreaterThan(0);
+  await expect(page.locator('#status')).toContainText('Connected to ZED-F9P NUS (nus, polling)');
+  await expect(page.locator('#status')).toContainText('hAcc');
+  // The raw values were recorded as ble records, in order.
+  const records = await page.evaluate(() => window.campataRtk.connection.takeRecords());
+  const recorded = Buffer.concat(records.map((r) => Buffer.from(r.data, 'base64')));
+  expect(recorded.equals(Buffer.from(log.subarray(0, recorded.length)))).toBe(true);
+  expect(records.every((r) => r.service === NUS && r.characteristic === NUS_TX)).toBe(true);
+  await receiver.close();
+});
