@@ -4,19 +4,21 @@ First step of the ingest (:mod:`campata.images.service`): the bytes must be a co
 progressive JPEG within the byte and pixel limits. The pixel count is checked from the frame header
 before anything is decoded, so a decompression bomb (a small file declaring 20,000 x 20,000 pixels)
 is refused in microseconds. Decoding uses libjpeg's DCT scaling (Pillow's ``draft``), which decodes
-at 1/2, 1/4 or 1/8 size directly and makes the web copy and the thumbnail cheap.
+at 1/2, 1/4 or 1/8 size directly: that decode is the web copy, and the thumbnail is reduced from it.
 """
 
 from __future__ import annotations
 
 import io
+import math
 import warnings
 from dataclasses import dataclass
 
 from PIL import Image, ImageOps
 
-WEB_LONG_EDGE_PX = 1024
-"""Long edge of the web-sized copy."""
+WEB_MAX_LONG_EDGE_PX = 1280
+"""Longest edge of the web-sized copy; it is the DCT-scaled decode itself (1/2, 1/4 or 1/8 of the
+original), so its long edge lies in (640, 1280] px for any photo larger than that."""
 THUMB_LONG_EDGE_PX = 256
 RENDITION_QUALITY = 82
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -106,15 +108,26 @@ def _encode(image: Image.Image) -> bytes:
     return out.getvalue()
 
 
+def web_scale(width_px: int, height_px: int) -> int:
+    """The DCT scale denominator (1, 2, 4 or 8; ITU-T T.81 decoders scale by 1/2^k) for the web copy:
+    the largest image whose long edge is at most :data:`WEB_MAX_LONG_EDGE_PX`."""
+    long_edge = max(width_px, height_px)
+    for s in (1, 2, 4, 8):
+        if math.ceil(long_edge / s) <= WEB_MAX_LONG_EDGE_PX:
+            return s
+    return 8
+
+
 def make_renditions(image: Image.Image) -> Renditions:
-    """Decode the whole JPEG (at the smallest DCT scale that still covers the web size) and make the
-    web copy and the thumbnail, turned upright by the EXIF Orientation. A truncated or corrupt
-    entropy-coded segment raises here."""
+    """Decode the whole JPEG at the DCT scale of the web copy and make the web copy (long edge in
+    (640, 1280] px, or the original size when smaller) and the thumbnail (long edge 256 px), both
+    turned upright by the EXIF Orientation. A truncated or corrupt entropy-coded segment raises."""
     w, h = image.size
-    scale = WEB_LONG_EDGE_PX / max(w, h)
+    s = web_scale(w, h)
     try:
-        if scale < 1.0:
-            image.draft("RGB", (max(1, int(w * scale)), max(1, int(h * scale))))
+        if s > 1:
+            # Pillow picks the scale min(w // rw, h // rh): ask for floor sizes to get 1/s exactly.
+            image.draft("RGB", (max(1, w // s), max(1, h // s)))
         image.load()
     except OSError as exc:
         if "truncated" in str(exc):
@@ -122,13 +135,15 @@ def make_renditions(image: Image.Image) -> Renditions:
         raise CorruptJpegError(f"the JPEG image data is corrupt: {exc}") from exc
     except (SyntaxError, ValueError) as exc:
         raise CorruptJpegError(f"the JPEG image data is corrupt: {exc}") from exc
-    decoded = image if image.mode in ("RGB", "L") else image.convert("RGB")
+    web = image if image.mode in ("RGB", "L") else image.convert("RGB")
     try:
-        decoded = ImageOps.exif_transpose(decoded)
+        web = ImageOps.exif_transpose(web)
     except Exception:  # noqa: BLE001 - a corrupt Orientation tag must not lose the photo
         pass
-    web = decoded.copy()
-    web.thumbnail((WEB_LONG_EDGE_PX, WEB_LONG_EDGE_PX), Image.Resampling.BILINEAR, reducing_gap=None)
-    thumb = web.copy()
+    if max(web.size) > WEB_MAX_LONG_EDGE_PX:  # larger than 8 x 1280 px: resample the 1/8 decode
+        web = web.copy()
+        web.thumbnail((WEB_MAX_LONG_EDGE_PX, WEB_MAX_LONG_EDGE_PX), Image.Resampling.BILINEAR)
+    factor = max(1, max(web.size) // THUMB_LONG_EDGE_PX)
+    thumb = web.reduce(factor) if factor > 1 else web.copy()
     thumb.thumbnail((THUMB_LONG_EDGE_PX, THUMB_LONG_EDGE_PX), Image.Resampling.BILINEAR)
     return Renditions(_encode(web), web.size, _encode(thumb), thumb.size)

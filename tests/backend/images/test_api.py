@@ -312,4 +312,4 @@ def test_third_party_photos_are_registered_with_their_own_pose_source(app_env, s
         assert img["depicts"] == []  # no model near Duluth or Madrid
         assert img["placement"]["models"] == []
         web = client.get(img["urls"]["web"], headers=viewer)
-        assert max(Image.open(io.BytesIO(web.content)).size) == 1024
+        assert 640 < max(Image.open(io.BytesIO(web.content)).size) <= 1280
