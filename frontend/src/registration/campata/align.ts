@@ -114,7 +114,7 @@ export interface DriftAlignment {
   dx: number;
   dy: number;
   dz: number;
-  /** Covariance of (yaw, tx, ty, dx, dy), row-major 5x5. */
+  /** Covariance of (yaw, tx, ty, dx, dy), row-major 5x5 (zeros when not asked for). */
   cov: Float64Array;
   /** Variances of (tz, dz) and their covariance. */
   varTz: number;
@@ -168,7 +168,7 @@ const E5 = new Float64Array(5);
  * (metres of error per hundred metres walked); without D that drift reads as a rotation of the
  * track on straight legs and biases the heading by up to the drift rate in radians.
  */
-export function solveAlignmentDrift(inp: DriftInput, start: Alignment, priorDriftH: number, priorDriftV: number): DriftAlignment | null {
+export function solveAlignmentDrift(inp: DriftInput, start: Alignment, priorDriftH: number, priorDriftV: number, withCovariance = true): DriftAlignment | null {
   const { n, ax, ay, az, gx, gy, gz, wh, wv, ds } = inp;
   let yaw = start.yaw_rad, tx = start.tx, ty = start.ty, dx = 0, dy = 0;
   const pH = 1 / (priorDriftH * priorDriftH);
@@ -214,7 +214,7 @@ export function solveAlignmentDrift(inp: DriftInput, start: Alignment, priorDrif
   }
   // Covariance = H^-1 at the solution (H from the last step is close enough).
   const cov = new Float64Array(25);
-  for (let k = 0; k < 5; k++) {
+  for (let k = 0; k < (withCovariance ? 5 : 0); k++) {
     HW.set(H5);
     B5.fill(0);
     B5[k] = 1;

@@ -529,11 +529,11 @@ export class CampataRegistration implements RegistrationEstimator {
   }
 
   /** Closed-form start, then the drift-aware Gauss-Newton solve. */
-  private solveOnce(forSigmas = false): DriftAlignment | null {
+  private solveOnce(forSigmas = false, withCovariance = true): DriftAlignment | null {
     if (this.fillInput(forSigmas) === 0) return null;
     const start = solveAlignment(this.input);
     if (!start) return null;
-    return solveAlignmentDrift(this.input, start, this.options.driftFraction, this.options.driftVerticalFraction);
+    return solveAlignmentDrift(this.input, start, this.options.driftFraction, this.options.driftVerticalFraction, withCovariance);
   }
 
   /** Iteratively reweighted solve (Cauchy loss); updates the target transform and sigmas. */
@@ -544,7 +544,7 @@ export class CampataRegistration implements RegistrationEstimator {
     const iters = robust ? 4 : 1;
     const last = this.window[this.window.length - 1]!;
     for (let it = 0; it < iters; it++) {
-      sol = this.solveOnce();
+      sol = this.solveOnce(false, false);
       if (!sol) return;
       if (it === iters - 1) break;
       const c = Math.cos(sol.yaw_rad), s = Math.sin(sol.yaw_rad);
@@ -624,29 +624,42 @@ export class CampataRegistration implements RegistrationEstimator {
     const costAt = (lag: number): number => {
       this.latency_s = lag;
       this.refreshVio();
-      const s = this.input.n >= 0 ? this.solveOnce() : null;
+      const s = this.solveOnce(false, false);
       return s && this.input.n >= 3 ? s.chi2 : Infinity;
     };
     const c0 = costAt(current);
     let best = current;
     let bestC = c0;
-    const steps = Math.round(o.maxLatency_s / o.latencyStep_s);
-    const costs: number[] = [];
-    for (let k = 0; k <= steps; k++) {
-      const lag = k * o.latencyStep_s;
+    // Coarse grid over [0, maxLatency], then the fine step around the coarse minimum, then a parabola.
+    const coarse = Math.max(o.latencyStep_s, 0.1);
+    let coarseBest = current;
+    let coarseC = c0;
+    for (let lag = 0; lag <= o.maxLatency_s + 1e-9; lag += coarse) {
       const c = costAt(lag);
-      costs.push(c);
+      if (c < coarseC) {
+        coarseC = c;
+        coarseBest = lag;
+      }
+    }
+    if (coarseC < bestC) {
+      bestC = coarseC;
+      best = coarseBest;
+    }
+    const lo = Math.max(0, coarseBest - coarse);
+    const fine: [number, number][] = [];
+    for (let lag = lo; lag <= Math.min(o.maxLatency_s, coarseBest + coarse) + 1e-9; lag += o.latencyStep_s) {
+      const c = costAt(lag);
+      fine.push([lag, c]);
       if (c < bestC) {
         bestC = c;
         best = lag;
       }
     }
-    // Parabolic refinement around the grid minimum.
-    const kb = Math.round(best / o.latencyStep_s);
-    if (kb > 0 && kb < steps && Math.abs(best - kb * o.latencyStep_s) < 1e-9) {
-      const cm = costs[kb - 1]!, c1 = costs[kb]!, cp = costs[kb + 1]!;
+    const k = fine.findIndex(([lag]) => lag === best);
+    if (k > 0 && k < fine.length - 1) {
+      const cm = fine[k - 1]![1], c1 = fine[k]![1], cp = fine[k + 1]![1];
       const den = cm - 2 * c1 + cp;
-      if (den > 0) best = (kb + (0.5 * (cm - cp)) / den) * o.latencyStep_s;
+      if (den > 0) best += (0.5 * (cm - cp) * o.latencyStep_s) / den;
     }
     // Correlated errors: the chi-square difference counts N/N_eff times too much.
     const acc = this.window.filter((f) => f.state === 'accepted');
