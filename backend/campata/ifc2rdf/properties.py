@@ -48,6 +48,8 @@ def props_local_name(name: str) -> str:
 
     >>> props_local_name("IsExternal"), props_local_name("Bearing Type"), props_local_name("U-Value")
     ('isExternal', 'bearingType', 'uValue')
+    >>> props_local_name("Geschützt"), props_local_name("2nd moment")
+    ('geschützt', 'p2ndMoment')
     """
     parts = [p for p in _WORDS.split(name) if p]
     if not parts:
@@ -56,7 +58,8 @@ def props_local_name(name: str) -> str:
     local = head + "".join(p[0].upper() + p[1:] for p in parts[1:])
     if local[0].isdigit():
         local = "p" + local
-    return quote(local, safe="")
+    # Only letters and digits remain: every one of them is allowed in an IRI (RFC 3987 ucschar).
+    return local
 
 
 class _ValueFormatter:
