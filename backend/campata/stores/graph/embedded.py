@@ -66,6 +66,8 @@ class EmbeddedGraphStore(GraphStore):
     def __init__(self, path: Path | None, *, max_query_threads: int = 4) -> None:
         self._path = Path(path) if path is not None else None
         try:
+            if self._path is not None:
+                self._path.parent.mkdir(parents=True, exist_ok=True)  # RocksDB creates only the last level
             self._store: ox.Store | None = ox.Store(str(self._path)) if self._path else ox.Store()
         except OSError as error:
             if "lock" in str(error).lower():

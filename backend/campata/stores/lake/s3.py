@@ -94,9 +94,9 @@ class S3Lake(Lake):
                 self._client.make_bucket(self.bucket, location=self._region)
         except S3Error as error:
             if error.code not in ("BucketAlreadyOwnedByYou", "BucketAlreadyExists"):
-                self._fail(f"creating bucket {self.bucket!r}", error)
+                self._fail("creating the bucket", error)
         except (MinioException, urllib3.exceptions.HTTPError, OSError, ValueError) as error:
-            self._fail(f"creating bucket {self.bucket!r}", error)
+            self._fail("creating the bucket", error)
 
     # ---- writes ---------------------------------------------------------------------------------
 
@@ -191,7 +191,7 @@ class S3Lake(Lake):
         try:
             self._client.remove_bucket(self.bucket)
         except (MinioException, urllib3.exceptions.HTTPError, OSError) as error:
-            self._fail(f"removing bucket {self.bucket!r}", error)
+            self._fail("removing the bucket", error)
 
     # ---- reads ----------------------------------------------------------------------------------
 
@@ -276,7 +276,7 @@ class S3Lake(Lake):
 
     def _fail(self, action: str, error: BaseException) -> NoReturn:
         detail = f"{error.code}: {error.message}" if isinstance(error, S3Error) else f"{type(error).__name__}: {error}"
-        raise LakeError(f"{action} in S3 bucket {self.bucket!r} at {self.endpoint} failed ({detail})") from error
+        raise LakeError(f"S3 lake {self.endpoint}/{self.bucket}: {action} failed ({detail})") from error
 
 
 class _ResponseStream(io.RawIOBase):
