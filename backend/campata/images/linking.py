@@ -49,18 +49,19 @@ class Link:
 
 
 def _slab_hits(origin: np.ndarray, dirs: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Entry parameter t (>= 0) of each ray (R, 3) into each box (C, 3): (R, C), +inf when missed."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv = 1.0 / dirs
-        t1 = (lo[None, :, :] - origin) * inv[:, None, :]
-        t2 = (hi[None, :, :] - origin) * inv[:, None, :]
-    tmin = np.minimum(t1, t2)
-    tmax = np.maximum(t1, t2)
-    # A ray parallel to a slab and outside it gives NaN (0 * inf): it misses that box.
-    tmin = np.where(np.isnan(tmin), np.inf, tmin)
-    tmax = np.where(np.isnan(tmax), -np.inf, tmax)
-    t_enter = np.maximum(tmin.max(axis=2), 0.0)
-    t_exit = tmax.min(axis=2)
+    """Entry parameter t (>= 0) of each ray (R, 3) into each box (C, 3): (R, C), +inf when missed.
+
+    One axis at a time (three slabs), accumulating the entry and exit parameters in place."""
+    d = np.where(np.abs(dirs) < 1e-12, 1e-12, dirs)
+    inv = 1.0 / d
+    n_rays, n_boxes = dirs.shape[0], lo.shape[0]
+    t_enter = np.zeros((n_rays, n_boxes))
+    t_exit = np.full((n_rays, n_boxes), np.inf)
+    for k in range(3):
+        t1 = np.multiply.outer(inv[:, k], lo[:, k] - origin[k])
+        t2 = np.multiply.outer(inv[:, k], hi[:, k] - origin[k])
+        np.maximum(t_enter, np.minimum(t1, t2), out=t_enter)
+        np.minimum(t_exit, np.maximum(t1, t2), out=t_exit)
     return np.where(t_exit >= t_enter, t_enter, np.inf)
 
 
