@@ -57,6 +57,12 @@ class Settings(BaseSettings):
     max_image_upload_bytes: int = 64 * 1024 * 1024
     max_image_pixels: int = 80_000_000
 
+    jobs_isolated: bool = True
+    """Run the IFC converter of each background job in a child process (keeps the API responsive;
+    a converter crash fails the job, not the server)."""
+    job_workers: int = 1
+    """Background job worker threads in a serving process."""
+
     sparql_timeout_s: float = 30.0
     sparql_result_limit: int = 100_000
 

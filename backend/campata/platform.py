@@ -56,10 +56,13 @@ class Platform:
                 log.exception("closing the %s failed", name)
 
 
-def open_platform(settings: Settings, *, start_jobs: bool = True, isolate_jobs: bool = True,
-                  job_workers: int = 1) -> Platform:
+def open_platform(settings: Settings, *, start_jobs: bool = True, isolate_jobs: bool | None = None,
+                  job_workers: int | None = None, graph: GraphStore | None = None,
+                  lake: Lake | None = None) -> Platform:
     """Open the stores named by ``settings`` and, unless told otherwise, start the job workers.
 
+    ``isolate_jobs`` and ``job_workers`` default to ``settings.jobs_isolated`` and
+    ``settings.job_workers``. ``graph`` and ``lake`` replace the configured stores (tests, tools).
     Deletions a previous process left unfinished are completed first (see
     :func:`campata.services.models.resume_deletions`).
     """
@@ -69,10 +72,16 @@ def open_platform(settings: Settings, *, start_jobs: bool = True, isolate_jobs: 
     from campata.stores.lake import open_lake
 
     settings.data_dir.mkdir(parents=True, exist_ok=True)
+    isolate_jobs = settings.jobs_isolated if isolate_jobs is None else isolate_jobs
+    job_workers = settings.job_workers if job_workers is None else job_workers
     index = open_index(settings.index_path)
-    graph = open_graph_store(settings)
     try:
-        lake = open_lake(settings)
+        graph = graph if graph is not None else open_graph_store(settings)
+    except BaseException:
+        index.close()
+        raise
+    try:
+        lake = lake if lake is not None else open_lake(settings)
         auth = AuthStore.open(settings)
     except BaseException:
         graph.close()

@@ -65,6 +65,13 @@ CREATE INDEX IF NOT EXISTS models_by_sha256 ON models (sha256);
 CREATE VIRTUAL TABLE IF NOT EXISTS model_extents USING rtree (
     id, min_lat, max_lat, min_lon, max_lon, +model_id TEXT
 );
+-- which R*Tree entries belong to a model (one, or two across the antimeridian): R*Tree auxiliary
+-- columns cannot be indexed, so removals go through this table
+CREATE TABLE IF NOT EXISTS model_extent_parts (
+    rid      INTEGER PRIMARY KEY,
+    model_id TEXT NOT NULL
+);
+CREATE INDEX IF NOT EXISTS model_extent_parts_by_model ON model_extent_parts (model_id);
 CREATE TABLE IF NOT EXISTS element_boxes (
     model_id  TEXT NOT NULL,
     global_id TEXT NOT NULL,
@@ -248,8 +255,7 @@ class Index:
         self._connections: list[sqlite3.Connection] = []
         self._lock = threading.Lock()
         self._closed = False
-        with self.write() as db:
-            db.executescript(SCHEMA)
+        self._conn().executescript("BEGIN IMMEDIATE;\n" + SCHEMA + "\nCOMMIT;")
 
     # ---- connections ---------------------------------------------------------------------------
     def _conn(self) -> sqlite3.Connection:
@@ -367,6 +373,16 @@ class Index:
                 return self.claim_model(model)
             return _model_from_row(row)
 
+    def put_models(self, models: Iterable[ModelRecord]) -> int:
+        """Insert or replace many model rows in one transaction (rebuilds, benchmarks)."""
+        n = 0
+        with self.write() as db:
+            for model in models:
+                _write_model(db, model)
+                _sync_extent(db, model.id)
+                n += 1
+        return n
+
     def put_model(self, model: ModelRecord) -> None:
         """Insert or replace a model row with every column (used by the rebuild)."""
         with self.write() as db:
@@ -440,7 +456,7 @@ class Index:
         """Remove a model's row, its R*Tree entry and its element boxes (one transaction)."""
         with self.write() as db:
             db.execute("DELETE FROM element_boxes WHERE model_id = ?", (model_id,))
-            db.execute("DELETE FROM model_extents WHERE model_id = ?", (model_id,))
+            _write_extent(db, model_id, None)
             db.execute("DELETE FROM models WHERE id = ?", (model_id,))
 
     # ---- element boxes ---------------------------------------------------------------------
@@ -592,7 +608,7 @@ class Index:
     def clear_derived(self) -> None:
         """Empty every derived table (scenes, models, extents, boxes); jobs are kept."""
         with self.write() as db:
-            for table in ("element_boxes", "model_extents", "models", "scenes"):
+            for table in ("element_boxes", "model_extents", "model_extent_parts", "models", "scenes"):
                 db.execute(f"DELETE FROM {table}")
 
 
@@ -626,13 +642,16 @@ def _sync_extent(db: sqlite3.Connection, model_id: str) -> None:
 
 
 def _write_extent(db: sqlite3.Connection, model_id: str, extent: Extent | None) -> None:
-    db.execute("DELETE FROM model_extents WHERE model_id = ?", (model_id,))
+    db.execute("DELETE FROM model_extents WHERE id IN (SELECT rid FROM model_extent_parts WHERE model_id = ?)",
+               (model_id,))
+    db.execute("DELETE FROM model_extent_parts WHERE model_id = ?", (model_id,))
     if extent is None:
         return
     for min_lat, max_lat, min_lon, max_lon in spatial.extent_boxes(*extent.as_tuple()):
+        rid = db.execute("INSERT INTO model_extent_parts (model_id) VALUES (?)", (model_id,)).lastrowid
         db.execute(
-            "INSERT INTO model_extents (min_lat, max_lat, min_lon, max_lon, model_id) VALUES (?,?,?,?,?)",
-            (min_lat, max_lat, min_lon, max_lon, model_id),
+            "INSERT INTO model_extents (id, min_lat, max_lat, min_lon, max_lon, model_id) VALUES (?,?,?,?,?,?)",
+            (rid, min_lat, max_lat, min_lon, max_lon, model_id),
         )
 
 
