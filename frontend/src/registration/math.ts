@@ -107,3 +107,24 @@ export function matrixFromQuatTranslation(q: Quat, t: readonly number[]): number
     t[0]!, t[1]!, t[2]!, 1,
   ];
 }
+
+/** Unit quaternion of a rotation matrix given row-major (Shepperd's method, numerically stable for every rotation). */
+export function qFromRotationMatrix(m: readonly number[]): Quat {
+  const [m00, m01, m02, m10, m11, m12, m20, m21, m22] = m as [number, number, number, number, number, number, number, number, number];
+  const tr = m00 + m11 + m22;
+  let q: Quat;
+  if (tr > 0) {
+    const s = Math.sqrt(tr + 1) * 2;
+    q = { w: 0.25 * s, x: (m21 - m12) / s, y: (m02 - m20) / s, z: (m10 - m01) / s };
+  } else if (m00 > m11 && m00 > m22) {
+    const s = Math.sqrt(1 + m00 - m11 - m22) * 2;
+    q = { w: (m21 - m12) / s, x: 0.25 * s, y: (m01 + m10) / s, z: (m02 + m20) / s };
+  } else if (m11 > m22) {
+    const s = Math.sqrt(1 + m11 - m00 - m22) * 2;
+    q = { w: (m02 - m20) / s, x: (m01 + m10) / s, y: 0.25 * s, z: (m12 + m21) / s };
+  } else {
+    const s = Math.sqrt(1 + m22 - m00 - m11) * 2;
+    q = { w: (m10 - m01) / s, x: (m02 + m20) / s, y: (m12 + m21) / s, z: 0.25 * s };
+  }
+  return qNormalize(q);
+}
