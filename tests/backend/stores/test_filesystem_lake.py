@@ -71,15 +71,13 @@ def test_a_root_that_is_a_file_raises_lake_error(tmp_path: Path) -> None:
         FilesystemLake(tmp_path / "lake")
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root ignores directory permissions")
-def test_a_read_only_root_raises_lake_error_on_write(tmp_path: Path) -> None:
+def test_a_lake_that_cannot_write_raises_lake_error(tmp_path: Path) -> None:
     lake = FilesystemLake(tmp_path / "lake")
-    (tmp_path / "lake" / "tmp").chmod(0o500)
-    try:
-        with pytest.raises(LakeError):
-            lake.put_bytes("a", b"x")
-    finally:
-        (tmp_path / "lake" / "tmp").chmod(0o700)
+    (tmp_path / "lake" / "tmp").rmdir()
+    (tmp_path / "lake" / "tmp").write_text("in the way")  # writes in progress have nowhere to go
+    with pytest.raises(LakeError, match="cannot write"):
+        lake.put_bytes("a", b"x")
+    assert lake.stat("a") is None
 
 
 def test_ping_fails_when_the_root_is_gone(tmp_path: Path) -> None:

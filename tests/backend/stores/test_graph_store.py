@@ -339,3 +339,11 @@ def test_a_query_within_its_time_limit_answers(hundreds: GraphStore) -> None:
     assert row == {"n": 200}
     answer = hundreds.query("SELECT ?s WHERE { ?s ?p ?o }", ResultFormat.JSON, timeout_s=10, limit=10)
     assert len(json.loads(answer.body)["results"]["bindings"]) == 10
+
+
+def test_a_query_too_long_for_a_url_still_answers(hundreds: GraphStore) -> None:
+    # Over 2 KB of query text: the remote store POSTs it instead of using GET.
+    subjects = " ".join(f"<{EX}s{i}>" for i in range(0, 200, 2))
+    query = f"SELECT ?v WHERE {{ VALUES ?s {{ {subjects} }} ?s <{EX}p> ?v }}"
+    assert len(query) > 2500
+    assert sorted(r["v"] for r in hundreds.select(query)) == list(range(0, 200, 2))

@@ -119,8 +119,15 @@ class GraphStore(ABC):
         timeout_s: float | None = None,
         limit: int | None = None,
     ) -> SerializedResult:
-        """Run a read-only query and serialise its answer. Raises SparqlSyntaxError for bad text and
-        for an update; SparqlTimeoutError past ``timeout_s``; at most ``limit`` solutions/triples."""
+        """Run a read-only query and serialise its answer.
+
+        The default graph is the union of all named graphs. At most ``limit`` solutions (SELECT) or
+        triples (CONSTRUCT, DESCRIBE) are kept; when the answer had more, ``truncated`` is True.
+        Raises SparqlSyntaxError for bad text, SparqlUpdateNotAllowedError (a SparqlSyntaxError)
+        for an update, ResultFormatError when ``result_format`` does not fit the query form (use
+        :func:`query_form` to choose first), SparqlTimeoutError past ``timeout_s`` seconds (the
+        caller gets it on time; how soon evaluation itself stops is per implementation, see
+        :mod:`.embedded` and :mod:`.remote`), GraphStoreError when the store fails."""
 
     @abstractmethod
     def select(self, query: str, *, timeout_s: float | None = None) -> list[Row]:

@@ -5,8 +5,8 @@ against ``oxigraph serve --union-default-graph``. The server must answer queries
 its named graphs by default, as the embedded store does (Oxigraph: ``--union-default-graph``;
 Fuseki: ``tdb2:unionDefaultGraph true``; GraphDB and Neptune do it by default).
 
-Protocol use: queries are POSTed form-encoded (SPARQL 1.1 Protocol §2.1.2) asking for SPARQL JSON
-results or N-Triples; updates are POSTed as ``application/sparql-update`` (§2.2.2); a graph is
+Protocol use: queries go by GET (SPARQL 1.1 Protocol §2.1.1), or POSTed form-encoded when long
+(§2.1.2), asking for SPARQL JSON results or N-Triples; updates are POSTed as ``application/sparql-update`` (§2.2.2); a graph is
 replaced with ``PUT ?graph=<iri>`` streaming the file and removed with ``DELETE ?graph=<iri>``
 (Graph Store HTTP Protocol §5.3, §5.4). Answers are parsed by pyoxigraph as they stream in, cut at
 ``limit`` and re-serialised by the same code as the embedded store's, so both answer alike.
@@ -25,6 +25,7 @@ import contextlib
 import os
 import time
 from collections.abc import Iterator
+from urllib.parse import urlencode
 from pathlib import Path
 from typing import BinaryIO
 
@@ -49,6 +50,8 @@ from .base import (
 _SOLUTIONS_ACCEPT = "application/sparql-results+json, application/sparql-results+xml;q=0.8"
 _GRAPH_ACCEPT = "application/n-triples, text/turtle;q=0.8"
 _UPLOAD_CHUNK_BYTES = 1024 * 1024
+_MAX_GET_URL_CHARS = 2000
+"""Longest query URL sent with GET; longer queries are POSTed (URLs past ~2 KB are cut by proxies)."""
 
 
 class RemoteGraphStore(GraphStore):
@@ -119,13 +122,17 @@ class RemoteGraphStore(GraphStore):
         seconds = self.timeout_s if timeout_s is None else timeout_s
         deadline = time.monotonic() + seconds
         accept = _GRAPH_ACCEPT if form.returns_graph else _SOLUTIONS_ACCEPT
+        # SPARQL 1.1 Protocol §2.1.1 (GET) for short queries, §2.1.2 (POST form) past a safe URL length.
+        if len(self.query_url) + len(urlencode({"query": query})) < _MAX_GET_URL_CHARS:
+            request: dict[str, object] = {"method": "GET", "params": {"query": query}}
+        else:
+            request = {"method": "POST", "data": {"query": query}}
         try:
             with self._client.stream(
-                "POST",
-                self.query_url,
-                data={"query": query},
+                url=self.query_url,
                 headers={"Accept": accept},
                 timeout=self._timeout(seconds),
+                **request,  # type: ignore[arg-type]
             ) as response:
                 self._raise_for_status(response, syntax_error=SparqlSyntaxError, action="query")
                 reader = _DeadlineReader(response.iter_bytes(), deadline)
