@@ -177,10 +177,11 @@ def _map_conversion_parameters() -> dict:
 class _Builder:
     def __init__(self, spans: int):
         self.spans = spans
+        self.guids: set[str] = set()
         f = ifcopenshell.api.project.create_file(version="IFC4X3")
         self.f = f
         self.project = ifcopenshell.api.root.create_entity(f, ifc_class="IfcProject", name="Volto Santo viaduct")
-        self.project.GlobalId = _guid("project")
+        self.project.GlobalId = self._guid("project")
         units = [
             ifcopenshell.api.unit.add_si_unit(f, unit_type="LENGTHUNIT"),
             ifcopenshell.api.unit.add_si_unit(f, unit_type="AREAUNIT"),
@@ -201,6 +202,22 @@ class _Builder:
         self.containment: dict[int, list] = {}
         self.by_type: dict[str, list] = {}
         self.inspection_count = 0
+
+    def _guid(self, key: str) -> str:
+        guid = _guid(key)
+        self.guids.add(guid)
+        return guid
+
+    def stable_global_ids(self) -> None:
+        """Make the API's output reproducible: GlobalIds from step ids, related objects in id order."""
+        for entity in self.f.by_type("IfcRoot"):
+            if entity.GlobalId not in self.guids:
+                entity.GlobalId = _guid(f"auto:{entity.is_a()}:{entity.id()}")
+        # The API keeps related objects in sets; write them in step-id order.
+        for rel in self.f.by_type("IfcRelAssociatesMaterial"):
+            rel.RelatedObjects = sorted(rel.RelatedObjects, key=lambda e: e.id())
+        for rel in self.f.by_type("IfcRelAggregates"):
+            rel.RelatedObjects = sorted(rel.RelatedObjects, key=lambda e: e.id())
 
     # -- setup through the API ------------------------------------------------------------------
 
@@ -243,7 +260,7 @@ class _Builder:
 
     def _spatial(self, ifc_class: str, name: str, key: str, parent, predefined: str | None = None):
         entity = ifcopenshell.api.root.create_entity(self.f, ifc_class=ifc_class, name=name, predefined_type=predefined)
-        entity.GlobalId = _guid(key)
+        entity.GlobalId = self._guid(key)
         if ifc_class == "IfcBridgePart":
             entity.UsageType = "LONGITUDINAL"
         ifcopenshell.api.aggregate.assign_object(self.f, products=[entity], relating_object=parent)
@@ -260,14 +277,14 @@ class _Builder:
             type_entity = ifcopenshell.api.root.create_entity(
                 f, ifc_class=kind.type_class, name=f"Volto Santo {kind.key}", predefined_type=kind.predefined
             )
-            type_entity.GlobalId = _guid(f"type:{kind.key}")
+            type_entity.GlobalId = self._guid(f"type:{kind.key}")
             if kind.predefined == "USERDEFINED":
                 type_entity.ElementType = "DECK_SLAB"
             ifcopenshell.api.material.assign_material(f, products=[type_entity], type="IfcMaterial",
                                                       material=materials[kind.material])
             pset = ifcopenshell.api.pset.add_pset(f, product=type_entity, name=kind.pset)
             ifcopenshell.api.pset.edit_pset(f, pset=pset, properties=kind.pset_values)
-            pset.GlobalId = _guid(f"pset:{kind.key}")
+            pset.GlobalId = self._guid(f"pset:{kind.key}")
             if kind.profile[0] == "circle":
                 profile = f.createIfcCircleProfileDef("AREA", None, None, kind.profile[1])
             else:
@@ -280,7 +297,7 @@ class _Builder:
             if kind.quantities:
                 area = _profile_area_m2(kind.profile)
                 quantities = f.createIfcElementQuantity(
-                    _guid(f"qto:{kind.key}"), None, kind.quantities, None, None,
+                    self._guid(f"qto:{kind.key}"), None, kind.quantities, None, None,
                     [
                         f.createIfcQuantityLength("Length", None, None, kind.depth_m, None),
                         f.createIfcQuantityArea("CrossSectionArea", None, None, area, None),
@@ -307,7 +324,7 @@ class _Builder:
         )
         entity = f.create_entity(
             kind.occurrence,
-            GlobalId=_guid(f"element:{code}"),
+            GlobalId=self._guid(f"element:{code}"),
             Name=name,
             ObjectPlacement=placement,
             Representation=shape,
@@ -330,7 +347,7 @@ class _Builder:
         month = 1 + (i * 31) % 12
         day = 1 + (i * 17) % 28
         pset = f.createIfcPropertySet(
-            _guid(f"inspection:{code}"), None, "Campata_Inspection", None,
+            self._guid(f"inspection:{code}"), None, "Campata_Inspection", None,
             [
                 f.createIfcPropertySingleValue("ElementCode", None, f.createIfcIdentifier(code), None),
                 f.createIfcPropertySingleValue("ConditionRating", None, f.createIfcInteger(rating), None),
@@ -342,7 +359,7 @@ class _Builder:
                 f.createIfcPropertySingleValue("SurveyReference", None, f.createIfcIdentifier(f"VS-2024-{i:06d}"), None),
             ],
         )
-        f.createIfcRelDefinesByProperties(_guid(f"rel:inspection:{code}"), None, None, None, [entity], pset)
+        f.createIfcRelDefinesByProperties(self._guid(f"rel:inspection:{code}"), None, None, None, [entity], pset)
 
     def part(self, name: str, key: str, parent, predefined: str):
         return self._spatial("IfcBridgePart", name, key, parent, predefined=predefined)
@@ -351,15 +368,15 @@ class _Builder:
         f = self.f
         for container_id, (container, elements) in self.containment.items():
             f.createIfcRelContainedInSpatialStructure(
-                _guid(f"contains:{container.GlobalId}"), None, None, None, elements, container
+                self._guid(f"contains:{container.GlobalId}"), None, None, None, elements, container
             )
         for key, (kind, type_entity, _rep, quantities) in self.kinds.items():
             members = self.by_type[key]
             if not members:
                 continue
-            f.createIfcRelDefinesByType(_guid(f"rel:type:{key}"), None, None, None, members, type_entity)
+            f.createIfcRelDefinesByType(self._guid(f"rel:type:{key}"), None, None, None, members, type_entity)
             if quantities is not None:
-                f.createIfcRelDefinesByProperties(_guid(f"rel:qto:{key}"), None, None, None, members, quantities)
+                f.createIfcRelDefinesByProperties(self._guid(f"rel:qto:{key}"), None, None, None, members, quantities)
 
 
 def _support(b: _Builder, index: int, x_m: float, is_abutment: bool) -> None:
@@ -419,6 +436,7 @@ def write_viaduct(path: Path, *, spans: int = 9) -> Path:
         _support(b, p, p * SPAN_M, False)
     _support(b, 2, spans * SPAN_M, True)
     b.relations()
+    b.stable_global_ids()
     b.f.header.file_name.time_stamp = _TIMESTAMP
     partial = path.with_name("." + path.name + ".partial")
     b.f.write(str(partial))
