@@ -7,9 +7,12 @@ with independent readers (json, csv, xml.etree, rdflib) rather than compared as 
 from __future__ import annotations
 
 import csv
+import http.server
 import io
 import json
+import threading
 import xml.etree.ElementTree as ET
+from collections.abc import Iterator
 
 import pytest
 import rdflib
@@ -345,3 +348,53 @@ def test_a_get_without_a_query_returns_the_service_description(endpoint: Endpoin
     assert str(graph.value(service, sd.endpoint)) == "http://testserver/sparql"
     assert (service, sd.supportedLanguage, sd.SPARQL11Query) in graph
     assert (service, sd.supportedLanguage, sd.SPARQL11Update) not in graph
+
+
+@pytest.fixture
+def listening_server() -> Iterator[tuple[str, list[str]]]:
+    """A loopback HTTP server recording every request it receives."""
+    hits: list[str] = []
+
+    class Recorder(http.server.BaseHTTPRequestHandler):
+        def do_GET(self):
+            hits.append(self.path)
+            self.send_response(500)
+            self.end_headers()
+
+        do_POST = do_GET
+
+        def log_message(self, *args):
+            pass
+
+    server = http.server.HTTPServer(("127.0.0.1", 0), Recorder)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    yield f"http://127.0.0.1:{server.server_port}/sparql", hits
+    server.shutdown()
+    server.server_close()
+
+
+@pytest.mark.parametrize(
+    "template",
+    [
+        "SELECT * WHERE {{ SERVICE <{url}> {{ ?s ?p ?o }} }}",
+        "SELECT * WHERE {{ ?s ?p ?o .SERVICE SILENT <{url}> {{ ?s ?p ?o }} }}",
+        "# SERVICE in a comment first\nselect * where {{ service <{url}> {{ ?s ?p ?o }} }}",
+    ],
+)
+def test_a_federated_query_is_refused_before_it_reaches_out(endpoint: Endpoint, listening_server, template: str):
+    url, hits = listening_server
+    answer = endpoint.client.get("/sparql", params={"query": template.format(url=url)}, headers=endpoint.headers)
+    assert answer.status_code == 400
+    assert "SERVICE" in answer.json()["detail"]
+    assert hits == []
+
+
+def test_the_word_service_in_names_strings_and_iris_is_not_a_federated_query(endpoint: Endpoint):
+    query = PREFIX + (
+        'SELECT ?service WHERE { ?service ex:name ?n FILTER(?n != "SERVICE" && ?service != <urn:SERVICE>) } '
+        "ORDER BY ?service LIMIT 1 # SERVICE"
+    )
+    answer = endpoint.client.get("/sparql", params={"query": query}, headers=endpoint.headers)
+    assert answer.status_code == 200, answer.text
+    assert answer.json()["results"]["bindings"][0]["service"]["value"] == EX + "abutment1"

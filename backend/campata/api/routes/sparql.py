@@ -14,7 +14,8 @@ Implements the query operation of the SPARQL 1.1 Protocol (W3C Recommendation, 2
 - ``GET /sparql`` without a query returns the SPARQL 1.1 Service Description (§2) in Turtle.
 
 Refused, with a message saying why: SPARQL Update in any form (the endpoint is read-only; the graph
-changes through the platform API), ``default-graph-uri`` / ``named-graph-uri`` (use FROM / FROM
+changes through the platform API), SERVICE clauses (both stores would otherwise send HTTP requests
+wherever a client points them, from inside the deployment's network), ``default-graph-uri`` / ``named-graph-uri`` (use FROM / FROM
 NAMED in the query), query text over :data:`MAX_QUERY_BYTES` (413) or a GET URL over
 :data:`MAX_URL_QUERY_BYTES` (414), syntax errors (400 with the parser's message), a query past its
 time limit (503). Every request needs a viewer token.
@@ -22,6 +23,7 @@ time limit (503). Every request needs a viewer token.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from urllib.parse import parse_qsl
 
@@ -53,6 +55,38 @@ MAX_URL_QUERY_BYTES = 16 * 1024
 
 TRUNCATED_HEADER = "Campata-Results-Truncated"
 LIMIT_HEADER = "Campata-Result-Limit"
+
+# ---- federated queries -------------------------------------------------------------------------
+
+_SERVICE_SCAN = re.compile(
+    r"""\#[^\n\r]*                                              # comment
+      | <[^<>"{}|^`\\\x00-\x20]*>                                # IRIREF [139]
+      | \"\"\"(?:[^"\\]|\\.|"(?!""))*\"\"\" | '''(?:[^'\\]|\\.|'(?!''))*'''   # long strings [158]-[159]
+      | "(?:[^"\\\n\r]|\\.)*" | '(?:[^'\\\n\r]|\\.)*'                    # strings [156]-[157]
+      | (?P<service>(?<![\w:?$])SERVICE(?![\w:]))                  # the keyword, not a name part
+    """,
+    re.IGNORECASE | re.VERBOSE | re.DOTALL,
+)
+_CODEPOINT_ESCAPE = re.compile(r"\\u([0-9A-Fa-f]{4})|\\U([0-9A-Fa-f]{8})")
+
+
+def uses_service(text: str) -> bool:
+    """True when the query text has a SERVICE clause (SPARQL 1.1 Federated Query §3).
+
+    Comments, IRIs and string literals are skipped; ``?service`` and ``ex:SERVICE`` are names, not
+    the keyword. The text is also read with codepoint escapes decoded (SPARQL 1.1 Query §19.2), so
+    either reading of an escaped keyword is caught. Errs on the side of refusing.
+
+    >>> uses_service("SELECT * { ?s ?p ?o . SERVICE <http://example.org/sparql> { ?s ?p ?o } }")
+    True
+    >>> uses_service('SELECT ?service { ?service ex:SERVICE "SERVICE" ; <urn:SERVICE> ?o } # SERVICE')
+    False
+    >>> uses_service(r"SELECT * { \u0053ERVICE <urn:x> {} }")
+    True
+    """
+    decoded = _CODEPOINT_ESCAPE.sub(lambda m: chr(int(m.group(1) or m.group(2), 16)), text)
+    return any(match.group("service") for version in {text, decoded} for match in _SERVICE_SCAN.finditer(version))
+
 
 # ---- content negotiation ------------------------------------------------------------------------
 
@@ -308,6 +342,11 @@ async def read_sparql(request: Request, user: ViewerUser, graph: GraphDep, setti
         raise _bad_request(f"{error}; {_read_only_refusal('SPARQL Update')}") from None
     except SparqlSyntaxError as error:
         raise _bad_request(f"SPARQL syntax error: {error}") from None
+    if uses_service(text):
+        raise _bad_request(
+            "SERVICE (a federated query, SPARQL 1.1 Federated Query) is refused: this endpoint answers "
+            "from the platform's knowledge graph only and makes no requests to other servers"
+        )
     try:
         result_format = negotiate(form, request.headers.get("accept"), protocol.first("format"))
     except NotAcceptableError as error:
