@@ -139,8 +139,12 @@ def _parse(text: str | None) -> datetime | None:
 _NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789._@-")
 
 
+RESERVED_NAMES = frozenset({"me"})
+"""Names that are paths of the users API (``/api/users/me``), not users."""
+
+
 def check_user_name(name: str) -> str:
-    """A user name: 1-64 characters among letters, digits and ``. _ @ -``.
+    """A user name: 1-64 characters among letters, digits and ``. _ @ -``, not a reserved name.
 
     >>> check_user_name("ada.lovelace@example.org")
     'ada.lovelace@example.org'
@@ -153,6 +157,8 @@ def check_user_name(name: str) -> str:
         raise InvalidUserNameError(
             f"user name {name!r} must be 1-64 characters among letters, digits and . _ @ -"
         )
+    if name.lower() in RESERVED_NAMES:
+        raise InvalidUserNameError(f"user name {name!r} is reserved")
     return name
 
 

@@ -159,6 +159,8 @@ def test_user_names_are_unique_and_checked(auth_store: AuthStore):
         auth_store.create_user("robert'); DROP TABLE auth_users;--", Role.VIEWER)
     with pytest.raises(InvalidUserNameError):
         auth_store.create_user("", Role.VIEWER)
+    with pytest.raises(InvalidUserNameError, match="reserved"):
+        auth_store.create_user("me", Role.VIEWER)  # /api/users/me is the caller's own record
     assert [user.name for user in auth_store.list_users()] == ["ada"]
 
 
