@@ -47,6 +47,7 @@ from bench.registration_scoring import (
     horizontal_errors,
     load_estimates,
     load_session,
+    moving_mean,
     percentiles,
     recovery_time_s,
     share_registered,
@@ -88,8 +89,11 @@ def _replay_one(session_path: Path, estimator: str, out_path: Path) -> dict[str,
 
 # --- scoring ------------------------------------------------------------------------------------------
 
-def score(session: Session, est: Estimates) -> dict[str, Any]:
-    """Per-session figures and the raw arrays to pool (see bench.registration_scoring)."""
+def score(session: Session, est: Estimates, floor_h3: np.ndarray | None = None) -> dict[str, Any]:
+    """Per-session figures and the raw arrays to pool (see bench.registration_scoring).
+
+    ``floor_h3``: the floor's 3D hologram error per frame (NaN where unregistered), for the
+    viaduct's receiver-relative recovery time."""
     ev = session.events
     walk0 = float(ev.get("walking_start_t") or session.t[0])
     reg = est.registered.copy()
@@ -118,7 +122,7 @@ def score(session: Session, est: Estimates) -> dict[str, Any]:
     jumps = hologram_jumps(gt_s, (ge_r, ge_t), session.p_true, session.r_true, pair_ok)
 
     out: dict[str, Any] = {
-        "ttfr_s": ttfr, "share_registered": share, "frames_scored": int(valid.sum()),
+        "ttfr_s": ttfr, "share_registered": share, "frames_scored": int(valid.sum()), "_n_frames": len(session.t),
         "_h3": h3[valid], "_hh": hh[valid], "_hd": hd[valid], "_hp": hp[valid],
         "max_jump_m": float(np.nanmax(jumps)) if np.isfinite(jumps).any() else None,
     }
@@ -150,6 +154,14 @@ def score(session: Session, est: Estimates) -> dict[str, Any]:
                 "registered_share_under": float(valid[under].mean()),
             }
         out["recovery_s"] = recovery_time_s(session.t, np.where(valid, h3, np.nan), level, t_ret)
+        out["_h3_all"] = np.where(valid, h3, np.nan)
+        if floor_h3 is not None and level is not None:
+            # Receiver-relative: within 1.5x the larger of the pre-deck level and the floor's own
+            # 1 s mean error at that moment (RTK fixed errors after the deck need not be those before).
+            n1 = max(int(round(1.0 / float(np.median(np.diff(session.t))))), 1)
+            floor_now = moving_mean(np.nan_to_num(floor_h3, nan=0.0), n1)
+            out["recovery_vs_receiver_s"] = recovery_time_s(
+                session.t, np.where(valid, h3, np.nan), np.maximum(level, floor_now), t_ret)
     return out
 
 
@@ -181,11 +193,14 @@ def _pool(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
                 None if u is None or u["max_growth_m"] is None else u["max_growth_m"] / u["max_vio_drift_alone_m"] for u in ud
             ],
             "recovery_s_per_seed": [s.get("recovery_s") for s in per_seed],
+            "recovery_vs_receiver_s_per_seed": [s.get("recovery_vs_receiver_s") for s in per_seed],
         }
         ratios = [r for r in out["viaduct"]["growth_over_vio_drift"] if r is not None]
         rec = out["viaduct"]["recovery_s_per_seed"]
         out["viaduct"]["worst_growth_over_vio_drift"] = max(ratios) if len(ratios) == len(ud) else None
         out["viaduct"]["worst_recovery_s"] = None if any(r is None for r in rec) else max(rec)
+        rr = out["viaduct"]["recovery_vs_receiver_s_per_seed"]
+        out["viaduct"]["worst_recovery_vs_receiver_s"] = None if any(r is None for r in rr) else max(rr)
     return out
 
 
@@ -226,6 +241,8 @@ def targets(name: str, figs: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
         add("under-deck error growth / VIO drift alone", g, 1.0, g is not None and g <= 1.0)
         r = v.get("worst_recovery_s")
         add("back within 1.5x pre-deck level after RTK fixed returns (s)", r, 15.0, r is not None and r <= 15.0)
+        rr = v.get("worst_recovery_vs_receiver_s")
+        add("  same, level raised to the floor's error at the time (s)", rr, 15.0, rr is not None and rr <= 15.0)
         j = c["max_jump_cm"]
         add("no frame-to-frame hologram jump above 1 cm (cm)", j, 1.0, j is not None and j <= 1.0)
     return out
@@ -254,6 +271,10 @@ def print_assumptions(assumptions_by_scenario: dict[str, dict[str, Any]]) -> Non
 
 
 def print_table(results: dict[str, Any]) -> None:
+    print(f"Figures pooled over seeds {results['seeds']}; hologram = point 10 m in front of the viewer; floor = "
+          f"true heading + {results['oracle_window_s']:.0f} s window mean of the fixes' own errors (its jumps "
+          "are not smoothed and not a target).")
+    print()
     hdr = (f"{'estimator':9s} {'ttfr s':>7s} {'holo3D p50/p95/max cm':>22s} {'holoH p95':>9s} "
            f"{'hdg p50/p95 deg':>16s} {'posH p50/p95 cm':>16s} {'reg %':>6s} {'jump cm':>8s}")
     for name, sc in results["scenarios"].items():
@@ -273,13 +294,18 @@ def print_table(results: dict[str, Any]) -> None:
         if r:
             print(f"campata/paper: p50 {_f(r['p50'], 2)}  p95 {_f(r['p95'], 2)}  max {_f(r['max'], 2)}   "
                   f"campata/floor p95: {_f(sc.get('ratio_campata_over_floor_p95'), 2)}")
+        walls = [f"{e} {sc['figures'][e]['replay_wall_us_per_frame']:.0f}" for e in ESTIMATORS
+                 if e in sc["figures"] and "replay_wall_us_per_frame" in sc["figures"][e]]
+        if walls:
+            print(f"replay wall time per XR frame (us, whole CLI run: an upper bound of the engine cost): {', '.join(walls)}")
         for est in (*ESTIMATORS, FLOOR):
             v = (sc["figures"].get(est) or {}).get("viaduct")
             if v:
                 print(f"  viaduct {est:8s} pre-deck level cm {[_f(x) for x in v['pre_deck_level_cm_per_seed']]}; "
                       f"under-deck growth cm {[_f(x) for x in v['max_growth_cm_per_seed']]} vs VIO drift alone "
                       f"{[_f(x) for x in v['max_vio_drift_alone_cm_per_seed']]}; recovery s "
-                      f"{[_f(x) for x in v['recovery_s_per_seed']]}")
+                      f"{[_f(x) for x in v['recovery_s_per_seed']]} (vs receiver "
+                      f"{[_f(x) for x in v['recovery_vs_receiver_s_per_seed']]})")
         for t in sc["targets"]:
             print(f"  [{t['result']:4s}] {t['target']}: {_f(t['measured'], 3)} (limit {_f(t['limit'], 3)})")
         print()
@@ -332,7 +358,9 @@ def main(argv: list[str] | None = None) -> int:
         for s in seeds:
             session = load_session(args.work_dir / f"{n}-{s}.jsonl")
             assumptions.setdefault(n, session.meta.get("assumptions", {}))
-            per[FLOOR].append(score(session, oracle_estimates(session, args.oracle_window_s)))
+            floor_fig = score(session, oracle_estimates(session, args.oracle_window_s))
+            per[FLOOR].append(floor_fig)
+            floor_h3 = floor_fig.get("_h3_all")
             for e in ESTIMATORS:
                 rp = replays.get((n, s, e))
                 if rp is None:
@@ -349,13 +377,19 @@ def main(argv: list[str] | None = None) -> int:
                     errors.append(f"{n} seed {s} {e}: {exc}")
                     sc_err[e] = "unreadable output"
                     continue
-                fig = score(session, est)
+                fig = score(session, est, floor_h3)
                 fig["replay_wall_s"] = rp["wall_s"]
+                fig["replay_summary"] = rp["stderr"].strip().splitlines()[-1] if rp["stderr"].strip() else ""
                 per[e].append(fig)
         figs = {e: _pool(v) for e, v in per.items() if v and e not in sc_err}
         for e in ESTIMATORS:
             if e in figs:
                 figs[e]["replay_wall_s_per_seed"] = [x["replay_wall_s"] for x in per[e]]
+                figs[e]["replay_summary_per_seed"] = [x["replay_summary"] for x in per[e]]
+                # Whole replay (Node start, parsing, estimator, writing) per XR frame: an upper bound
+                # of the estimator's own cost, which the engine's benchmark measures.
+                figs[e]["replay_wall_us_per_frame"] = 1e6 * sum(x["replay_wall_s"] for x in per[e]) / max(
+                    sum(x["_n_frames"] for x in per[e]), 1)
         sc: dict[str, Any] = {"seeds": len(seeds), "figures": figs, "errors": sc_err}
         if "campata" in figs and "paper" in figs:
             cp, pp = figs["campata"]["hologram_3d_cm"], figs["paper"]["hologram_3d_cm"]

@@ -321,13 +321,16 @@ def moving_mean(x: np.ndarray, n: int) -> np.ndarray:
 
 def recovery_time_s(t, err, level, t_return, hold_s=5.0, mean_s=1.0, factor=1.5) -> float | None:
     """Seconds from ``t_return`` until the 1 s trailing mean of ``err`` is within ``factor`` x
-    ``level`` and stays so for ``hold_s``; None if it never does. NaN errors (unregistered) count
-    as outside."""
-    if t_return is None or level is None or not math.isfinite(level):
+    ``level`` (a number, or one per frame) and stays so for ``hold_s``; None if it never does.
+    NaN errors (unregistered) count as outside."""
+    if t_return is None or level is None or not np.all(np.isfinite(level)):
         return None
     dt_s = float(np.median(np.diff(t)))
-    m = moving_mean(np.nan_to_num(err, nan=np.inf), max(int(round(mean_s / dt_s)), 1))
-    ok = m <= factor * level
+    n_mean = max(int(round(mean_s / dt_s)), 1)
+    bad = ~np.isfinite(err)
+    m = moving_mean(np.where(bad, 0.0, err), n_mean)
+    n_bad = moving_mean(bad.astype(float), n_mean)
+    ok = (n_bad == 0.0) & (m <= factor * level)
     hold = max(int(round(hold_s / dt_s)), 1)
     start = int(np.searchsorted(t, t_return))
     # run[k] = number of consecutive ok frames starting at k

@@ -114,6 +114,12 @@ def test_recovery_time_counts_from_rtk_return_until_the_trailing_mean_is_within_
     # Trailing 1 s mean (100 samples) <= 1.5 once at most 5 of them are 10: first at t = 5.94 s.
     assert recovery_time_s(t, err, level=1.0, t_return=5.0) == pytest.approx(0.94, abs=1e-9)
     assert recovery_time_s(t, np.full_like(t, 10.0), level=1.0, t_return=5.0) is None
+    # Unregistered frames (NaN) anywhere before count as outside, and do not poison later windows.
+    err[:300] = np.nan
+    assert recovery_time_s(t, err, level=1.0, t_return=5.0) == pytest.approx(0.94, abs=1e-9)
+    err[700:710] = np.nan
+    # The NaN run at 7.00-7.09 s breaks the 5 s hold: recovery restarts once it has left the window.
+    assert recovery_time_s(t, err, level=1.0, t_return=5.0) == pytest.approx(7.1 + 0.99 - 5.0, abs=1e-9)
 
 
 def test_a_perfect_estimate_scores_zero_through_the_replay_format(open_sky):
