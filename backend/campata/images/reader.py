@@ -489,6 +489,12 @@ def _phone_pose(gps: _Gps, captured_at: datetime | None) -> CameraPose | None:
     )
 
 
+def _upright_size(width: int, height: int, ifd0: dict) -> tuple[int, int]:
+    """Pixel size of the image as shown (EXIF Orientation 5-8 turn it by 90 degrees); the intrinsics,
+    the placement quad and the renditions all refer to the upright image."""
+    return (height, width) if ifd0.get(ExifTags.Base.Orientation) in (5, 6, 7, 8) else (width, height)
+
+
 def read_metadata(image: Image.Image) -> ImageMetadata:
     """Read EXIF, XMP, capture time, intrinsics and pose of an opened (not decoded) JPEG."""
     problems: list[str] = []
@@ -556,7 +562,7 @@ def read_metadata(image: Image.Image) -> ImageMetadata:
         captured_at=captured_at,
         pose=pose,
         pose_problem="; ".join(problems) if pose is None else None,
-        intrinsics=_intrinsics(width, height, exif_ifd, props),
+        intrinsics=_intrinsics(*_upright_size(width, height, base), exif_ifd, props),
         make=_ascii(base.get(ExifTags.Base.Make)),
         model=_ascii(base.get(ExifTags.Base.Model)),
     )

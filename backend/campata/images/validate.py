@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import io
 import math
-import warnings
 from dataclasses import dataclass
 
 from PIL import Image, ImageOps
@@ -74,11 +73,12 @@ def open_jpeg(data: bytes, *, max_bytes: int, max_pixels: int) -> Image.Image:
     if len(data) > max_bytes:
         raise ImageTooLargeError(f"the photo is larger than the limit of {max_bytes} bytes")
     check_signature(data[:8])
+    # Pillow's own guard, at the platform's limit: it warns above it and refuses twice that inside
+    # Image.open; the explicit check below refuses anything above the limit.
+    Image.MAX_IMAGE_PIXELS = max_pixels
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("error", Image.DecompressionBombWarning)
-            image = Image.open(io.BytesIO(data), formats=("JPEG",))
-    except (Image.DecompressionBombError, Image.DecompressionBombWarning) as exc:
+        image = Image.open(io.BytesIO(data), formats=("JPEG",))
+    except Image.DecompressionBombError as exc:
         raise TooManyPixelsError(f"the photo declares too many pixels ({exc})") from exc
     except Image.UnidentifiedImageError as exc:
         raise CorruptJpegError("the JPEG headers cannot be read") from exc

@@ -151,3 +151,27 @@ describe('writePoseMetadata', () => {
     expect(() => writePoseMetadata(base.subarray(0, 40), pose())).toThrow(PoseWriteError);
   });
 });
+
+interface VectorCase {
+  name: string;
+  file: string;
+  base: string;
+  input: { pose: ImagePose };
+  expected: { heading_deg: number; pitch_deg: number; roll_deg: number };
+}
+
+describe('shared vectors (tests/vectors/image-pose)', () => {
+  const vectors = JSON.parse(readFileSync(vectorsDir + 'expected.json', 'utf8')) as { cases: VectorCase[] };
+
+  it.each(vectors.cases)('the writer still produces $name byte for byte', (c) => {
+    const written = writePoseMetadata(new Uint8Array(readFileSync(vectorsDir + c.base)), c.input.pose);
+    expect(Buffer.from(written).equals(readFileSync(vectorsDir + c.file))).toBe(true);
+  });
+
+  it.each(vectors.cases)('$name: the quaternion gives back the angles it was built from', (c) => {
+    const hpr = hprFromQuaternion(c.input.pose.q_cameraToEnu);
+    expect(hpr.heading_deg).toBeCloseTo(c.expected.heading_deg, 9);
+    expect(hpr.pitch_deg).toBeCloseTo(c.expected.pitch_deg, 9);
+    expect(hpr.roll_deg).toBeCloseTo(c.expected.roll_deg, 9);
+  });
+});

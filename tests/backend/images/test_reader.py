@@ -113,7 +113,6 @@ def test_exiftool_reads_the_tags_the_client_writes_and_finds_the_files_valid(vec
         assert tags["GPS:GPSDateStamp"] == when.strftime("%Y:%m:%d")
 
 
-@needs_exiftool
 def test_pillow_getxmp_sees_the_campata_namespace(vectors_dir):
     with Image.open(vectors_dir / "image-pose" / "rtk-level-north.jpg") as image:
         xmp = image.getxmp()
@@ -239,3 +238,13 @@ def test_gps_date_and_time_give_a_utc_capture_time():
     meta = read_metadata(Image.open(io.BytesIO(data)))
     assert meta.captured_at == datetime(2026, 12, 14, 10, 21, 7, 250000, tzinfo=UTC)
     assert quaternion_angle_deg(meta.pose.q_cameraToEnu or {"x": 0, "y": 0, "z": 0, "w": 1}, {"x": 0, "y": 0, "z": 0, "w": 1}) >= 0
+
+
+def test_a_portrait_phone_photo_gets_intrinsics_of_the_upright_image():
+    import piexif
+
+    exif = piexif.dump({"0th": {piexif.ImageIFD.Orientation: 6}, "Exif": {piexif.ExifIFD.FocalLengthIn35mmFilm: 26}})
+    meta = read_metadata(Image.open(io.BytesIO(jpeg_bytes(size=(64, 48), exif=exif))))
+    assert (meta.intrinsics.width_px, meta.intrinsics.height_px) == (48, 64)
+    # 26 mm equivalent across the long side (now the height): vertical field of view 69.4 degrees.
+    assert meta.intrinsics.vfov_deg == pytest.approx(math.degrees(2 * math.atan(18 / 26)), abs=1e-9)
