@@ -214,3 +214,11 @@ def test_torn_journal_entries_are_discarded_on_open(tmp_path: Path) -> None:
     assert reopened.triple_count(G) == 3
     assert list(journal.iterdir()) == []
     reopened.close()
+
+
+def test_from_gives_the_default_graph_the_query_asks_for(embedded_graph: EmbeddedGraphStore) -> None:
+    embedded_graph.replace_graph(G, io.BytesIO(nt(2, "one")), RdfFormat.NTRIPLES)
+    embedded_graph.replace_graph(G2, io.BytesIO(nt(3, "two", start=10)), RdfFormat.NTRIPLES)
+    assert {r["o"] for r in embedded_graph.select(f"SELECT ?o FROM <{G2}> WHERE {{ ?s ?p ?o }}")} == {"two"}
+    # With FROM NAMED only, the default graph is empty (SPARQL 1.1 Query §13.2).
+    assert embedded_graph.select(f"SELECT ?o FROM NAMED <{G2}> WHERE {{ ?s ?p ?o }}") == []

@@ -347,3 +347,8 @@ def test_a_query_too_long_for_a_url_still_answers(hundreds: GraphStore) -> None:
     query = f"SELECT ?v WHERE {{ VALUES ?s {{ {subjects} }} ?s <{EX}p> ?v }}"
     assert len(query) > 2500
     assert sorted(r["v"] for r in hundreds.select(query)) == list(range(0, 200, 2))
+
+
+def test_from_named_restricts_the_graphs_a_query_sees(loaded: GraphStore) -> None:
+    rows = loaded.select(f"SELECT DISTINCT ?g FROM NAMED <{G2}> WHERE {{ GRAPH ?g {{ ?s ?p ?o }} }}")
+    assert rows == [{"g": G2}]

@@ -197,3 +197,41 @@ def query_form(text: str) -> QueryForm:
         )
     found = repr(rest[:20]) if rest.strip() else "nothing"
     raise SparqlSyntaxError(f"not a SPARQL query: expected SELECT, ASK, CONSTRUCT or DESCRIBE, found {found}")
+
+
+# Strings, IRIs and comments, skipped when looking for keywords (SPARQL 1.1 Query §19.8, rules
+# [139] IRIREF, [156]-[159] string literals; comments per §19.6).
+_LEXICAL_SKIP = re.compile(
+    r'"""(?:[^"\\]|\\.|"(?!""))*"""'
+    r"|'''(?:[^'\\]|\\.|'(?!''))*'''"
+    r'|"(?:[^"\\\n]|\\.)*"'
+    r"|'(?:[^'\\\n]|\\.)*'"
+    r'|<[^<>"{}|^`\\\s]*>'
+    r"|\#[^\n]*",
+    re.DOTALL,
+)
+_BRACE_OR_FROM = re.compile(r"[{}]|(?<![?$:\w])FROM(?![\w:])", re.IGNORECASE)
+
+
+def has_dataset_clause(text: str) -> bool:
+    """Whether a query names its own dataset with ``FROM`` or ``FROM NAMED`` (§13.2).
+
+    Dataset clauses stand outside every group (sub-queries cannot have one), so this looks for the
+    keyword at brace depth 0, outside strings, IRIs and comments.
+
+    >>> has_dataset_clause("SELECT * FROM <https://campata.example/graph/model/1> WHERE { ?s ?p ?o }")
+    True
+    >>> has_dataset_clause('SELECT ?from WHERE { ?s <http://example.org/from#x> "FROM <x>" . ?s ?p ?from }  # FROM')
+    False
+    """
+    stripped = _LEXICAL_SKIP.sub(" ", text)
+    depth = 0
+    for match in _BRACE_OR_FROM.finditer(stripped):
+        token = match.group(0)
+        if token == "{":
+            depth += 1
+        elif token == "}":
+            depth -= 1
+        elif depth == 0:
+            return True
+    return False

@@ -7,6 +7,7 @@ Guarantees
 ----------
 * **Union default graph.** Queries without ``GRAPH`` see every named graph
   (pyoxigraph ``use_default_graph_as_union=True``), like ``oxigraph serve --union-default-graph``.
+  A query with its own ``FROM``/``FROM NAMED`` gets exactly that dataset (SPARQL 1.1 Query §13.2).
 * **Replace is all-or-nothing.** :meth:`EmbeddedGraphStore.replace_graph` bulk-loads the new content
   (pyoxigraph ``bulk_load``, several times faster than ``load``). pyoxigraph has no transaction
   spanning a bulk load and no cheap graph rename (``MOVE`` copies every quad in one in-memory
@@ -52,6 +53,7 @@ from .base import (
     SerializedResult,
     SparqlSyntaxError,
     SparqlTimeoutError,
+    has_dataset_clause,
     query_form,
 )
 
@@ -136,7 +138,7 @@ class EmbeddedGraphStore(GraphStore):
         """Evaluate, collect and ``finish`` (serialise or convert) the answer, all in one thread:
         pyoxigraph answer objects must be used and dropped by the thread that made them."""
         store = self._open_store()
-        dataset = self._dataset(store)
+        dataset = self._dataset(store, query)
 
         def work(cancelled: Callable[[], bool], deadline: float | None) -> T:
             try:
@@ -151,8 +153,11 @@ class EmbeddedGraphStore(GraphStore):
 
         return self._with_deadline(work, timeout_s)
 
-    def _dataset(self, store: ox.Store) -> dict[str, object]:
-        """Query options: the union default graph, minus graphs being replaced right now."""
+    def _dataset(self, store: ox.Store, query: str) -> dict[str, object]:
+        """Query options: the union default graph, minus graphs being replaced right now; or none
+        when the query names its own dataset (FROM / FROM NAMED, SPARQL 1.1 Query §13.2)."""
+        if has_dataset_clause(query):
+            return {}
         hidden = self._hidden
         if not hidden:
             return {"use_default_graph_as_union": True}

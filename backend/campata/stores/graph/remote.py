@@ -3,7 +3,9 @@
 Used when one machine is outgrown (Oxigraph server, Fuseki, GraphDB, QLever, Neptune...); tested
 against ``oxigraph serve --union-default-graph``. The server must answer queries over the union of
 its named graphs by default, as the embedded store does (Oxigraph: ``--union-default-graph``;
-Fuseki: ``tdb2:unionDefaultGraph true``; GraphDB and Neptune do it by default).
+Fuseki: ``tdb2:unionDefaultGraph true``; GraphDB and Neptune do it by default). How such a server
+treats a query's own ``FROM`` is its own: Oxigraph 0.5 with ``--union-default-graph`` keeps the union
+as default graph despite ``FROM`` (it honours ``FROM NAMED``), where the embedded store follows §13.2.
 
 Protocol use: queries go by GET (SPARQL 1.1 Protocol §2.1.1), or POSTed form-encoded when long
 (§2.1.2), asking for SPARQL JSON results or N-Triples; updates are POSTed as ``application/sparql-update`` (§2.2.2); a graph is
