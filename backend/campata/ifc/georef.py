@@ -14,7 +14,8 @@ It comes, in the order DESIGN.md gives, from
 2. an IfcMapConversion (or IfcRigidOperation) onto an IfcProjectedCRS (IFC 4.3 clause 8.18.3.9;
    for IFC2X3 the ePSet_MapConversion / ePSet_ProjectedCRS property sets of the buildingSMART
    georeferencing guide), resolved through PROJ (pyproj): grid convergence and point scale factor
-   are folded into the azimuth and scale, see :func:`georeference_from_map_conversion`,
+   are folded into the azimuth and scale, see :func:`georeference_from_map_conversion`; or an
+   IfcRigidOperation onto an IfcGeographicCRS (:func:`georeference_from_geographic_operation`),
 3. IfcSite RefLatitude / RefLongitude / RefElevation with the context's TrueNorth direction.
 
 >>> g = Georeference(40.86919, 14.25741, 30.0, azimuth_deg=90.0)
@@ -454,6 +455,61 @@ def georeference_from_map_conversion(
     )
 
 
+def georeference_from_geographic_operation(ifc_file: ifcopenshell.file) -> Georeference | None:
+    """Georeference from an IfcRigidOperation onto an IfcGeographicCRS (IFC 4.3 clause 8.18.3.14),
+    or None.
+
+    The operation translates the model origin to (FirstCoordinate, SecondCoordinate) = (longitude,
+    latitude) (the clause's "lambda, phi"), in the CRS's angle unit (else the project's), and
+    Height above the CRS's surface. A rigid operation neither rotates nor scales: the azimuth is
+    that of the context's TrueNorth (0 when absent) and the scale 1. The position is converted from
+    the CRS's datum to WGS-84 with PROJ when the CRS is known to it (ETRS89 -> WGS 84 is within 1 m).
+    """
+    import pyproj
+
+    if ifc_file.schema == "IFC2X3":
+        return None
+    for op in ifc_file.by_type("IfcCoordinateOperation"):
+        if not op.is_a("IfcRigidOperation"):
+            continue
+        target = op.TargetCRS
+        if target is None or not target.is_a("IfcGeographicCRS"):
+            continue
+        first, second = op.FirstCoordinate, op.SecondCoordinate
+        if not (first.is_a("IfcPlaneAngleMeasure") and second.is_a("IfcPlaneAngleMeasure")):
+            continue
+        angle_unit = getattr(target, "AngleUnit", None)
+        if angle_unit is not None:
+            rad_per_unit = float(ifcopenshell.util.unit.get_unit_scale(angle_unit))
+        else:
+            rad_per_unit = float(ifcopenshell.util.unit.calculate_unit_scale(ifc_file, "PLANEANGLEUNIT"))
+        lon = math.degrees(float(first.wrappedValue) * rad_per_unit)
+        lat = math.degrees(float(second.wrappedValue) * rad_per_unit)
+        height_unit = getattr(target, "HeightUnit", None)
+        height_m = _named_unit_m(height_unit) or length_unit_m(ifc_file)
+        alt = float(op.Height or 0.0) * height_m
+        notes = []
+        crs = _pyproj_crs(target.Name)
+        if crs is not None and crs.is_geographic:
+            t = pyproj.Transformer.from_crs(crs, "EPSG:4326", always_xy=True)
+            lon, lat = t.transform(lon, lat)
+            label = _crs_label(crs, target.Name)
+        else:
+            label = target.Name or None
+            notes.append("geographic CRS unknown to PROJ; coordinates taken as WGS 84")
+        return Georeference(
+            latitude_deg=float(lat),
+            longitude_deg=float(lon),
+            altitude_m=alt,
+            azimuth_deg=true_north_azimuth_deg(ifc_file),
+            scale=1.0,
+            source="map_conversion",
+            crs=label,
+            details={"operation": "IfcRigidOperation", "notes": notes},
+        )
+    return None
+
+
 def _crs_label(crs, name: str | None) -> str:
     auth = crs.to_authority()
     if auth:
@@ -553,6 +609,8 @@ def auto_georeference(
     if metadata is not None:
         return metadata
     geo = georeference_from_map_conversion(ifc_file)
+    if geo is None:
+        geo = georeference_from_geographic_operation(ifc_file)
     if geo is not None:
         return geo
     return georeference_from_site(ifc_file)

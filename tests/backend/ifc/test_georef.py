@@ -254,3 +254,58 @@ def test_explicit_metadata_wins_over_the_file(ifc_dir):
 def test_map_conversion_wins_over_the_site_reference(ifc_dir):
     # The UTM file has both; DESIGN.md's order puts the map conversion first.
     assert auto_georeference(_open(ifc_dir, UTM)).source == "map_conversion"
+
+
+# ---- other georeferencing forms ----------------------------------------------------------------
+
+
+def test_rigid_operation_onto_a_geographic_crs(ifc_dir):
+    # The file's comment: the site lies at the bell tower on the island of Lake Bled, Slovenia.
+    # IfcRigidOperation(IfcPlaneAngleMeasure(14.0902217), IfcPlaneAngleMeasure(46.3623297), 475.)
+    # in degrees onto EPSG:4258 (ETRS89): first coordinate longitude, second latitude.
+    f = _open(ifc_dir, "ifc43-sample-models/placements-and-gis-referencing/"
+                       "geographic-referencing-rigid-operation/geographic-referencing-rigid-operation.ifc")
+    g = auto_georeference(f)
+    assert g.source == "map_conversion" and g.crs == "EPSG:4258"
+    assert g.latitude_deg == pytest.approx(46.3623297, abs=1e-5)  # ETRS89 ~ WGS 84 within 1 m
+    assert g.longitude_deg == pytest.approx(14.0902217, abs=1e-5)
+    assert g.altitude_m == pytest.approx(475.0)
+    assert g.azimuth_deg == pytest.approx(0.0) and g.scale == 1.0
+
+
+def test_ifc2x3_map_conversion_property_sets(tmp_path):
+    """IFC2X3 has no IfcMapConversion: the buildingSMART guide's ePSet_MapConversion on the project."""
+    import ifcopenshell.guid
+
+    model = ifcopenshell.file(schema="IFC2X3")
+    mm = model.createIfcSIUnit(None, "LENGTHUNIT", "MILLI", "METRE")
+    project = model.createIfcProject(ifcopenshell.guid.new(), None, "p", None, None, None, None, None,
+                                     model.createIfcUnitAssignment([mm]))
+
+    def pset(name, values):
+        props = [model.create_entity("IfcPropertySingleValue", Name=k, NominalValue=v) for k, v in values]
+        ps = model.createIfcPropertySet(ifcopenshell.guid.new(), None, name, None, props)
+        model.createIfcRelDefinesByProperties(ifcopenshell.guid.new(), None, None, None, [project], ps)
+
+    pset("ePSet_ProjectedCRS", [("Name", model.createIfcLabel("EPSG:32633")),
+                                ("MapUnit", model.createIfcLabel("METRE"))])
+    pset("ePSet_MapConversion", [
+        ("Eastings", model.createIfcLengthMeasure(437423.48)),
+        ("Northings", model.createIfcLengthMeasure(4524501.43)),
+        ("OrthogonalHeight", model.createIfcLengthMeasure(62.0)),
+        ("XAxisAbscissa", model.createIfcReal(1.0)),
+        ("XAxisOrdinate", model.createIfcReal(0.0)),
+        ("Scale", model.createIfcReal(0.001)),
+    ])
+    path = tmp_path / "epset.ifc"
+    model.write(str(path))
+    g = auto_georeference(ifcopenshell.open(str(path)))
+    lon, lat = pyproj.Transformer.from_crs("EPSG:32633", "EPSG:4326", always_xy=True).transform(
+        437423.48, 4524501.43
+    )
+    assert g.source == "map_conversion" and g.crs == "EPSG:32633"
+    assert GEOD.Inverse(g.latitude_deg, g.longitude_deg, lat, lon)["s12"] < 1e-3
+    assert g.altitude_m == pytest.approx(62.0)
+    # Model +Y along grid north: the azimuth is the meridian convergence alone.
+    factors = pyproj.Proj("EPSG:32633").get_factors(lon, lat)
+    assert g.azimuth_deg == pytest.approx(factors.meridian_convergence % 360.0, abs=1e-6)
