@@ -150,3 +150,13 @@ def insert_data(scene_id: str, triples: list[str]) -> str:
 
 def delete_data(scene_id: str, triples: list[str]) -> str:
     return f"DELETE DATA {{ GRAPH {_iri(vocab.scene_iri(scene_id))} {{\n" + "\n".join(triples) + "\n} }"
+
+
+def delete_image(scene_id: str, sha256: str) -> str:
+    """SPARQL Update removing an image and its pose, point, placement and depiction nodes."""
+    img = vocab.image_iri(sha256)
+    g = _iri(vocab.scene_iri(scene_id))
+    return (
+        f"DELETE {{ GRAPH {g} {{ ?s ?p ?o }} }} WHERE {{ GRAPH {g} {{ ?s ?p ?o"
+        f" FILTER(?s = {_iri(img)} || STRSTARTS(STR(?s), {_lit(img + '#')})) }} }}"
+    )

@@ -331,5 +331,25 @@ def placement_at(platform: Platform, rec: ImageRecord, distance_m: float) -> dic
     return placement(pose, intrinsics_from_json(rec.intrinsics), [(m.id, g) for m, g in models], distance_m)
 
 
+def delete_image(platform: Platform, sha256: str) -> None:
+    """Remove one photo: its triples from the scene graph first (the record of truth), then its
+    index rows, then its lake objects (any the lake cannot remove now are removed by a later ingest)."""
+    store = image_store(platform)
+    rec = store.get(sha256)
+    if rec is None:
+        raise ImageNotFoundError(sha256)
+    platform.graph.update(image_graph.delete_image(rec.scene_id, sha256))
+    store.delete(sha256)
+    _remove_objects(platform, store, sha256, [rec.original_key, rec.web_key, rec.thumb_key])
+
+
+def delete_scene_images(platform: Platform, scene_id: str) -> int:
+    """Remove every photo of a scene (for the scene's deletion); returns how many."""
+    records, _ = image_store(platform).query(scene_id=scene_id, limit=1_000_000)
+    for rec in records:
+        delete_image(platform, rec.sha256)
+    return len(records)
+
+
 def file_key(rec: ImageRecord, kind: str) -> str:
     return {"original": rec.original_key, "web": rec.web_key, "thumbnail": rec.thumb_key}[kind]

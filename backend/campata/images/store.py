@@ -183,6 +183,11 @@ class ImageStore:
             )
             db.execute("DELETE FROM image_claims WHERE sha256 = ?", (rec.sha256,))
 
+    def delete(self, sha256: str) -> None:
+        with self.index.write() as db:
+            db.execute("DELETE FROM image_depicts WHERE sha256 = ?", (sha256,))
+            db.execute("DELETE FROM images WHERE sha256 = ?", (sha256,))
+
     def query(
         self,
         *,

@@ -313,3 +313,67 @@ def test_third_party_photos_are_registered_with_their_own_pose_source(app_env, s
         assert img["placement"]["models"] == []
         web = client.get(img["urls"]["web"], headers=viewer)
         assert 640 < max(Image.open(io.BytesIO(web.content)).size) <= 1280
+
+
+class GraphFailing:
+    """The platform's real graph store, refusing updates (the store went down)."""
+
+    def __init__(self, inner):
+        self.inner = inner
+
+    def update(self, update):
+        from campata.stores.graph.base import GraphStoreError
+
+        raise GraphStoreError("connection refused")
+
+    def __getattr__(self, name):
+        return getattr(self.inner, name)
+
+
+def test_the_graph_store_going_down_removes_the_lake_objects_already_written(app_env):
+    client, app, info, inspector, viewer = app_env
+    platform = app.state.platform
+    real = platform.graph
+    platform.graph = GraphFailing(real)
+    try:
+        answer = upload(client, inspector, pier_photo(info, seed=7)[0])
+    finally:
+        platform.graph = real
+    assert answer.status_code == 503 and answer.headers["retry-after"]
+    assert list(platform.lake.list("images/")) == []
+    assert client.get("/api/images", headers=viewer).json()["count"] == 0
+
+
+def test_an_index_failure_after_the_graph_write_undoes_the_graph_and_the_lake(app_env, monkeypatch):
+    import sqlite3
+
+    from campata.images.store import ImageStore
+
+    client, app, info, inspector, viewer = app_env
+    platform = app.state.platform
+
+    def disk_full(self, rec):
+        raise sqlite3.OperationalError("database or disk is full")
+
+    monkeypatch.setattr(ImageStore, "insert", disk_full)
+    with pytest.raises(sqlite3.OperationalError):
+        upload(client, inspector, pier_photo(info, seed=8)[0])
+    monkeypatch.undo()
+    assert list(platform.lake.list("images/")) == []
+    assert not platform.graph.ask(f"ASK {{ ?i a <{vocab.CAMPATA}Image> }}")
+
+
+def test_a_manager_deletes_a_photo_with_its_triples_rows_and_files(app_env, demo_data):
+    client, app, info, inspector, viewer = app_env
+    platform = app.state.platform
+    settings = platform.settings
+    _, manager = create_user_with_token(settings, "mara", Role.MANAGER)
+    before = platform.graph.triple_count(vocab.scene_iri(info["scene_id"]))
+    img = upload(client, inspector, pier_photo(info, seed=9)[0]).json()
+    assert platform.graph.triple_count(vocab.scene_iri(info["scene_id"])) > before
+    assert client.delete(f"/api/images/{img['id']}", headers=inspector).status_code == 403
+    assert client.delete(f"/api/images/{img['id']}", headers=bearer(manager)).status_code == 204
+    assert platform.graph.triple_count(vocab.scene_iri(info["scene_id"])) == before
+    assert list(platform.lake.list("images/")) == []
+    assert client.get(f"/api/images/{img['id']}", headers=viewer).status_code == 404
+    assert client.get("/api/images", params={"element": img["depicts"][0]["global_id"]}, headers=viewer).json()["count"] == 0

@@ -11,7 +11,7 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse, StreamingResponse
 from pydantic import BaseModel
 
-from campata.api.deps import InspectorUser, PlatformDep, ViewerUser
+from campata.api.deps import InspectorUser, ManagerUser, PlatformDep, ViewerUser
 from campata.images import service as image_service
 from campata.images.placement import PlacementError
 from campata.images.store import ClaimTimeoutError, ImageRecord
@@ -223,3 +223,9 @@ def read_image_file(image_id: str, kind: FileKind, platform: PlatformDep, user: 
     if kind == "original":
         headers["Content-Disposition"] = f'inline; filename="{rec.sha256[:16]}.jpg"'
     return StreamingResponse(iter_stream(stream), media_type="image/jpeg", headers=headers)
+
+
+@router.delete("/{image_id}", status_code=status.HTTP_204_NO_CONTENT)
+def delete_image(image_id: str, platform: PlatformDep, user: ManagerUser) -> Response:
+    image_service.delete_image(platform, image_id)
+    return Response(status_code=status.HTTP_204_NO_CONTENT)
