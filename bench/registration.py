@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from bench.registration_oracle import ORACLE_WINDOW_S, oracle_estimates
+from bench.registration_oracle import WINDOW_DISTANCE_M, WINDOW_MAX_AGE_S, WINDOW_MAX_FIXES, oracle_estimates
 from bench.registration_scoring import (
     HOLOGRAM_VIEWER_POINT_M,
     Estimates,
@@ -272,8 +272,9 @@ def print_assumptions(assumptions_by_scenario: dict[str, dict[str, Any]]) -> Non
 
 def print_table(results: dict[str, Any]) -> None:
     print(f"Figures pooled over seeds {results['seeds']}; hologram = point 10 m in front of the viewer; floor = "
-          f"true heading + {results['oracle_window_s']:.0f} s window mean of the fixes' own errors (its jumps "
-          "are not smoothed and not a target).")
+          f"true heading + weighted mean of the fixes' own errors over campata's window "
+          f"({results['floor_window']['distance_m']:.0f} m walked, <= {results['floor_window']['max_fixes']} fixes, "
+          f"<= {results['floor_window']['max_age_s']:.0f} s; its jumps are not smoothed and not a target).")
     print()
     hdr = (f"{'estimator':9s} {'ttfr s':>7s} {'holo3D p50/p95/max cm':>22s} {'holoH p95':>9s} "
            f"{'hdg p50/p95 deg':>16s} {'posH p50/p95 cm':>16s} {'reg %':>6s} {'jump cm':>8s}")
@@ -321,7 +322,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=3, help="seeds per scenario (default 3)")
     ap.add_argument("--scenario", action="append", choices=sorted(SCENARIOS), help="only these scenarios")
     ap.add_argument("--jobs", type=int, default=2, help="parallel simulations/replays (default 2, the machine's cores)")
-    ap.add_argument("--oracle-window-s", type=float, default=ORACLE_WINDOW_S, help="the floor oracle's fix window")
+    ap.add_argument("--floor-window-m", type=float, default=WINDOW_DISTANCE_M,
+                    help="the floor oracle's window, metres walked (default: campata's 60)")
     ap.add_argument("--out", type=Path, default=OUT_DIR / "registration.json")
     ap.add_argument("--work-dir", type=Path, default=OUT_DIR / "registration-sessions")
     args = ap.parse_args(argv)
@@ -350,7 +352,11 @@ def main(argv: list[str] | None = None) -> int:
                 replays[t] = fut.result()
     t_replay = time.perf_counter() - t_start - t_sim
 
-    results: dict[str, Any] = {"seeds": seeds, "oracle_window_s": args.oracle_window_s, "scenarios": {}}
+    results: dict[str, Any] = {
+        "seeds": seeds,
+        "floor_window": {"distance_m": args.floor_window_m, "max_fixes": WINDOW_MAX_FIXES, "max_age_s": WINDOW_MAX_AGE_S},
+        "scenarios": {},
+    }
     assumptions: dict[str, dict[str, Any]] = {}
     for n in names:
         per: dict[str, list[dict[str, Any]]] = {e: [] for e in (*ESTIMATORS, FLOOR)}
@@ -358,7 +364,7 @@ def main(argv: list[str] | None = None) -> int:
         for s in seeds:
             session = load_session(args.work_dir / f"{n}-{s}.jsonl")
             assumptions.setdefault(n, session.meta.get("assumptions", {}))
-            floor_fig = score(session, oracle_estimates(session, args.oracle_window_s))
+            floor_fig = score(session, oracle_estimates(session, args.floor_window_m))
             per[FLOOR].append(floor_fig)
             floor_h3 = floor_fig.get("_h3_all")
             for e in ESTIMATORS:

@@ -1,15 +1,20 @@
 """The floor of the registration benchmark: an oracle that knows the true heading and sees only the
 fixes' own errors.
 
-Definition (per XR frame at time t, window W = ``window_s``, default :data:`ORACLE_WINDOW_S`):
+Definition (per XR frame at time t):
 - orientation: the true viewer orientation (so heading error 0; the hologram error is then the
   position error);
+- the window: the fixes that have *arrived* by t, bounded like the ``campata`` estimator's window
+  (its defaults in frontend/src/registration/campata/manager.ts): at most
+  :data:`WINDOW_DISTANCE_M` walked since the fix's epoch (true horizontal path sampled at the
+  epochs, so hand sway does not count), at most :data:`WINDOW_MAX_FIXES` fixes, at most
+  :data:`WINDOW_MAX_AGE_S` old;
 - position, while usable fixes are in the window: true position(t) + the weighted mean of the
-  position errors of the usable fixes that have *arrived* by t and whose *epochs* lie in
-  [t - W, t]; each fix's error is taken against the true position at its epoch (latency matched
-  exactly). Weights 1/hAcc^2 horizontally and 1/vAcc^2 vertically. Usable: fix type "fixed" with a
-  finite hAcc and an error not above 5 x hAcc (a wrongly fixed solution is recognised with
-  certainty: the best any estimator could do with a VIO consistency check);
+  position errors of the usable fixes in the window; each fix's error is taken against the true
+  position at its epoch (latency matched exactly). Weights 1/hAcc^2 horizontally and 1/vAcc^2
+  vertically. Usable: fix type "fixed" with a finite hAcc and an error not above 5 x hAcc (a
+  wrongly fixed solution is recognised with certainty: the best any estimator could do with a VIO
+  consistency check);
 - position, with no usable fix in the window (under the deck): dead reckoning from the last
   oracle position with the VIO displacement rotated into ENU by the true XR->ENU rotation (so only
   the VIO's translational drift adds up);
@@ -23,11 +28,18 @@ import numpy as np
 
 from bench.registration_scoring import Estimates, Session, smooth_transforms, xr_to_world
 
-ORACLE_WINDOW_S = 30.0
+WINDOW_DISTANCE_M = 60.0
+WINDOW_MAX_FIXES = 300
+WINDOW_MAX_AGE_S = 600.0
 LIE_FACTOR = 5.0
 
 
-def oracle_estimates(session: Session, window_s: float = ORACLE_WINDOW_S) -> Estimates:
+def oracle_estimates(
+    session: Session,
+    window_distance_m: float = WINDOW_DISTANCE_M,
+    window_max_fixes: int = WINDOW_MAX_FIXES,
+    window_max_age_s: float = WINDOW_MAX_AGE_S,
+) -> Estimates:
     n = len(session.t)
     fx = session.fixes
     p = np.full((n, 3), np.nan)
@@ -49,9 +61,16 @@ def oracle_estimates(session: Session, window_s: float = ORACLE_WINDOW_S) -> Est
     ce = np.vstack([np.zeros(2), np.cumsum(wh[:, None] * err[:, :2], axis=0)])
     cu = np.concatenate([[0.0], np.cumsum(wv * err[:, 2])])
 
+    # Horizontal distance walked, from the true positions at the epochs (and at each frame).
+    walked_fix = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(truth_at_epoch[:, :2], axis=0).T))])
+    walked_now = np.interp(session.t, fx["t_epoch"], walked_fix)
     i1 = np.searchsorted(fx["t"], session.t, side="right")
-    i0 = np.searchsorted(fx["t_epoch"], session.t - window_s, side="left")
-    i0 = np.minimum(i0, i1)
+    i0 = np.maximum.reduce([
+        np.searchsorted(fx["t_epoch"], session.t - window_max_age_s, side="left"),
+        i1 - window_max_fixes,
+        np.searchsorted(walked_fix, walked_now - window_distance_m, side="left"),
+    ])
+    i0 = np.clip(i0, 0, i1)
     sw_h = ch[i1] - ch[i0]
     sw_v = cv[i1] - cv[i0]
     have = sw_h > 0

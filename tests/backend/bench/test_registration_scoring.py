@@ -167,16 +167,24 @@ def test_unregistered_lines_and_aligning_modes_do_not_count_as_registered(open_s
 
 def test_the_floor_oracle_takes_the_window_mean_of_latency_matched_fix_errors(open_sky):
     s = open_sky
-    window = 10.0
-    est = oracle_estimates(s, window)
+    window_m = 10.0
+    est = oracle_estimates(s, window_distance_m=window_m)
     fx = s.fixes
     truth_at_epoch = np.column_stack([np.interp(fx["t_epoch"], s.t, s.p_true[:, i]) for i in range(3)])
     err = fx["p"] - truth_at_epoch
     first = int(np.argmax(est.registered))
     assert s.t[first] >= fx["t"][0] and s.t[first - 1] < fx["t"][0]
+    # Distance walked between epochs, summed step by step here.
+    walked = [0.0]
+    for a, b in zip(truth_at_epoch[:-1], truth_at_epoch[1:]):
+        walked.append(walked[-1] + math.hypot(b[0] - a[0], b[1] - a[1]))
+    walked = np.array(walked)
     for k in (first, first + 500, len(s.t) // 2, len(s.t) - 1):
-        sel = (fx["t"] <= s.t[k]) & (fx["t_epoch"] >= s.t[k] - window)
+        arrived = np.flatnonzero(fx["t"] <= s.t[k])
+        sel = [i for i in arrived if walked[i] >= np.interp(s.t[k], fx["t_epoch"], walked) - window_m]
         w = 1.0 / fx["hacc"][sel] ** 2
         expect_h = (w[:, None] * err[sel, :2]).sum(0) / w.sum()
         assert np.allclose(est.p[k, :2] - s.p_true[k, :2], expect_h, atol=1e-9)
+        assert len(sel) >= 1
+    assert len(sel) < len(arrived) - 30, "at the end the 10 m window has left most fixes out"
     assert np.allclose(est.r[first:], s.r_true[first:])
