@@ -1,21 +1,59 @@
-"""The pose-in-image-metadata format (version 1): names shared by the writer and the reader.
+"""The pose-in-image-metadata format (version 1): the specification, and the names shared by the
+writer (``frontend/src/imagepose/writer.ts``) and the reader (:mod:`campata.images.reader`).
 
-A JPEG written by Campata's AR page carries, after SOI (and the JFIF APP0 when the encoder wrote one):
+Segments
+--------
+A JPEG written by Campata's AR page carries, after SOI (and the JFIF APP0 when the encoder wrote one;
+earlier Exif and XMP APP1 segments are replaced):
 
-1. an APP1 ``Exif\\0\\0`` segment: a little-endian TIFF header, IFD0 (Software, DateTime, ExifIFD
-   and GPSInfo pointers), the Exif IFD (ExifVersion 0232, DateTimeOriginal, SubSecTimeOriginal,
-   OffsetTimeOriginal "+00:00", PixelX/YDimension) and the GPS IFD (EXIF 2.32, 4.6.6):
-   GPSVersionID 2.3.0.0; GPSLatitudeRef/GPSLatitude and GPSLongitudeRef/GPSLongitude as
-   degrees/1, minutes/1, seconds/10^6; GPSAltitudeRef 0|1 and GPSAltitude (MSL) in mm/1000;
-   GPSTimeStamp (UTC h/1, m/1, s*1000/1000); GPSImgDirectionRef "T" and GPSImgDirection (true
-   heading of the optical axis, 1/100 deg); GPSMapDatum "WGS-84"; GPSDateStamp "YYYY:MM:DD";
-   GPSHPositioningError (1-sigma horizontal, mm/1000);
-2. an APP1 XMP packet (``http://ns.adobe.com/xap/1.0/\\0``) with one ``rdf:Description`` holding, as
-   attributes, GPano PoseHeadingDegrees/PosePitchDegrees/PoseRollDegrees and the Campata properties
-   below in :data:`CAMPATA_XMP_NS` (prefix ``campata``). Numbers are decimal text with enough digits
-   to round-trip an IEEE double (the JavaScript ``String(number)`` form).
+1. APP1 ``Exif\0\0`` + a little-endian TIFF structure (TIFF 6.0; CIPA DC-008 Exif 2.32):
 
-The camera frame, the quaternion and the heading/pitch/roll convention: :mod:`campata.images.orientation`.
+   - IFD0: XResolution/YResolution 72/1, ResolutionUnit 2, Software, DateTime (UTC),
+     YCbCrPositioning 1, ExifIFDPointer, GPSInfoIFDPointer;
+   - Exif IFD: ExifVersion "0232", DateTimeOriginal (UTC), OffsetTimeOriginal "+00:00",
+     SubSecTimeOriginal (milliseconds), ComponentsConfiguration 1 2 3 0, FlashpixVersion "0100",
+     ColorSpace 1, PixelXDimension/PixelYDimension (from the frame header);
+   - GPS IFD (Exif 2.32, 4.6.6): GPSVersionID 2.3.0.0; GPSLatitudeRef N|S, GPSLatitude
+     degrees/1, minutes/1, seconds/10^6; GPSLongitudeRef E|W, GPSLongitude likewise;
+     GPSAltitudeRef 0|1 (above/below sea level) and GPSAltitude |MSL height| in mm/1000;
+     GPSTimeStamp UTC h/1, m/1, s.mmm*1000/1000; GPSImgDirectionRef "T" and GPSImgDirection = the
+     true heading of the optical axis in 1/100 deg (359.995 and above round to 0); GPSMapDatum
+     "WGS-84"; GPSDateStamp "YYYY:MM:DD" (UTC); GPSHPositioningError = 1-sigma horizontal position
+     uncertainty in mm/1000.
+
+2. APP1 ``http://ns.adobe.com/xap/1.0/\0`` + an XMP packet with one ``rdf:Description`` whose
+   attributes are GPano PoseHeadingDegrees/PosePitchDegrees/PoseRollDegrees and the Campata
+   properties below, in the namespace :data:`CAMPATA_XMP_NS` (prefix ``campata``). Numbers are
+   decimal text that round-trips an IEEE double (JavaScript ``String(number)``). Required:
+   PoseVersion, Latitude, Longitude, AltitudeMsl, CameraToEnuQx/Qy/Qz/Qw, ImageWidth, ImageHeight,
+   either Fx/Fy/Cx/Cy or HfovDeg/VfovDeg, RegistrationMode, PositionUncertaintyM,
+   HeadingUncertaintyDeg, CaptureTime. Optional: AltitudeEllipsoid, VerticalUncertaintyM,
+   TiltUncertaintyDeg.
+
+Camera frame and angles
+-----------------------
+Camera frame = the WebXR viewer axes (x right, y up, -z along the optical axis); the quaternion
+rotates camera coordinates into ENU at the camera (``v_enu = R(q) v_camera``). Heading (clockwise
+from true North, [0, 360)), pitch (optical axis above the horizon, [-90, 90]) and roll (camera turned
+clockwise seen from behind, (-180, 180]) are derived from it with
+``R = Rz(-heading) Rx(pitch) Rx(90 deg) Rz(-roll)``; see :mod:`campata.images.orientation`, which also
+states the vertical-axis convention. GPano and GPSImgDirection carry those derived values; the
+quaternion is authoritative.
+
+Intrinsics
+----------
+Pinhole, pixels, u right and v down from the top-left corner of the image as stored, for an image of
+ImageWidth x ImageHeight (a reader scales them to the stored size).
+
+Reading order
+-------------
+Campata XMP, else GPano + GPS position, else DJI drone-dji (GimbalYaw/Pitch/RollDegree map to
+heading/pitch/roll directly; AbsoluteAltitude; RelativeAltitude kept; RtkFlag 50 = RTK fixed), else
+GPS position + GPSImgDirection (heading only, level assumed with a stated 30 deg tilt uncertainty;
+a magnetic heading is corrected with the World Magnetic Model), else GPS position alone
+(orientation ``none``). The stated uncertainties of third-party sources are the constants of
+:mod:`campata.images.reader`. Invalid values (latitude 91, a zero denominator, a broken IFD offset)
+give no pose and a reason; the photo is kept as "unregistered".
 """
 
 from __future__ import annotations
