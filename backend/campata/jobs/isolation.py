@@ -74,11 +74,11 @@ def call_in_child(
     proc.start()
     try:
         while True:
+            if cancel is not None and cancel.is_set():
+                raise JobCancelledError("the platform is stopping")
             try:
                 kind, value = out.get(timeout=poll_s)
             except queue.Empty:
-                if cancel is not None and cancel.is_set():
-                    raise JobCancelledError("the platform is stopping") from None
                 if not proc.is_alive():
                     # drain what the child may have sent just before exiting
                     try:

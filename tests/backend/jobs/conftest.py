@@ -1,0 +1,1 @@
+from tests.backend.services.helpers import make_platform, platform, viaduct_ifc  # noqa: F401
