@@ -352,3 +352,15 @@ def test_a_query_too_long_for_a_url_still_answers(hundreds: GraphStore) -> None:
 def test_from_named_restricts_the_graphs_a_query_sees(loaded: GraphStore) -> None:
     rows = loaded.select(f"SELECT DISTINCT ?g FROM NAMED <{G2}> WHERE {{ GRAPH ?g {{ ?s ?p ?o }} }}")
     assert rows == [{"g": G2}]
+
+
+def test_limits_must_be_meaningful_numbers(hundreds: GraphStore) -> None:
+    for bad in ({"limit": -1}, {"timeout_s": 0}, {"timeout_s": -2.0}, {"timeout_s": float("nan")}):
+        with pytest.raises(ValueError):
+            hundreds.query("SELECT * WHERE { ?s ?p ?o }", ResultFormat.JSON, **bad)  # type: ignore[arg-type]
+
+
+def test_a_store_closes_as_a_context_manager(graph_store: GraphStore) -> None:
+    with graph_store as store:
+        assert store is graph_store
+        load(store, G1, SCENE_NT)

@@ -302,3 +302,17 @@ def test_presigned_url_serves_the_object_over_http_where_the_lake_can_sign(lake:
     assert response.headers["content-type"] == "image/jpeg"
     tampered = url.replace("images/1.jpg", "images/2.jpg")
     assert httpx.get(tampered).status_code == 403
+
+
+@pytest.mark.parametrize(
+    "content_type", ["", "jpeg", "text/html\r\nX-Injected: 1", "image/jpeg; q", "a b/c", "x/" + "y" * 300], ids=repr
+)
+def test_a_malformed_content_type_is_refused_and_nothing_is_written(lake: Lake, content_type: str) -> None:
+    with pytest.raises(ValueError, match="content type"):
+        lake.put_bytes("a", b"x", content_type)
+    assert lake.stat("a") is None
+
+
+def test_content_types_with_parameters_are_kept(lake: Lake) -> None:
+    lake.put_bytes("notes.txt", b"ciao", "text/plain; charset=utf-8")
+    assert lake.stat("notes.txt").content_type == "text/plain; charset=utf-8"  # type: ignore[union-attr]

@@ -51,6 +51,14 @@ class Collected:
     truncated: bool = False
 
 
+def check_limits(timeout_s: float | None, limit: int | None) -> None:
+    """Refuse a negative row limit or a time limit that is not a positive number of seconds."""
+    if limit is not None and (not isinstance(limit, int) or limit < 0):
+        raise ValueError(f"limit must be a non-negative integer, not {limit!r}")
+    if timeout_s is not None and not (timeout_s > 0 and timeout_s < float("inf")):
+        raise ValueError(f"timeout_s must be a positive number of seconds, not {timeout_s!r}")
+
+
 def check_format(form: QueryForm, result_format: ResultFormat) -> None:
     """Raise :class:`ResultFormatError` when ``result_format`` cannot carry an answer of ``form``."""
     if not ResultFormat.fits(form, result_format):

@@ -97,6 +97,7 @@ class EmbeddedGraphStore(GraphStore):
     ) -> SerializedResult:
         form = query_form(query)
         _answers.check_format(form, result_format)
+        _answers.check_limits(timeout_s, limit)
         return self._evaluate(
             query, lambda c: _answers.serialize(c, form, result_format), timeout_s=timeout_s, limit=limit
         )

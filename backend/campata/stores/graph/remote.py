@@ -93,6 +93,7 @@ class RemoteGraphStore(GraphStore):
     ) -> SerializedResult:
         form = query_form(query)
         _answers.check_format(form, result_format)
+        _answers.check_limits(timeout_s, limit)
         collected = self._collect(query, form, timeout_s=timeout_s, limit=limit)
         return _answers.serialize(collected, form, result_format)
 

@@ -23,7 +23,7 @@ from typing import BinaryIO
 
 from ._streams import HashingReader, SourceReadError
 from .base import Lake, LakeError, ObjectInfo, ObjectNotFoundError
-from .keys import validate_key, validate_prefix
+from .keys import validate_content_type, validate_key, validate_prefix
 
 CHUNK_BYTES = 1024 * 1024
 DEFAULT_CONTENT_TYPE = "application/octet-stream"
@@ -47,6 +47,7 @@ class FilesystemLake(Lake):
 
     def put(self, key: str, data: BinaryIO, content_type: str = DEFAULT_CONTENT_TYPE) -> ObjectInfo:
         validate_key(key)
+        validate_content_type(content_type)
         target = self._objects / key
         self._check_no_clash(key, target)
         reader = HashingReader(data)

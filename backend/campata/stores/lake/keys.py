@@ -59,6 +59,29 @@ def validate_prefix(prefix: str) -> str:
     return prefix
 
 
+# RFC 9110 §8.3.1: media-type = type "/" subtype parameters; tokens of RFC 9110 §5.6.2 tchar.
+_TOKEN = r"[!#$%&'*+.^_`|~0-9A-Za-z-]+"
+_MEDIA_TYPE = re.compile(
+    rf"{_TOKEN}/{_TOKEN}(?:[ \t]*;[ \t]*{_TOKEN}=(?:{_TOKEN}|\"[^\"\\\x00-\x1f\x7f]*\"))*"
+)
+
+
+def validate_content_type(content_type: str) -> str:
+    r"""Return ``content_type`` if it is a media type (``image/jpeg``, ``text/plain; charset=utf-8``),
+    else raise ``ValueError``: it goes into an HTTP header of the S3 lake and of downloads.
+
+    >>> validate_content_type("application/x-step")
+    'application/x-step'
+    >>> validate_content_type("text/html\r\nX-Injected: 1")
+    Traceback (most recent call last):
+    ...
+    ValueError: invalid content type 'text/html\r\nX-Injected: 1': expected type/subtype[; name=value]
+    """
+    if not isinstance(content_type, str) or len(content_type) > 255 or not _MEDIA_TYPE.fullmatch(content_type):
+        raise ValueError(f"invalid content type {content_type!r}: expected type/subtype[; name=value]")
+    return content_type
+
+
 def _check_text(key: str, text: str) -> None:
     if len(text) > MAX_KEY_BYTES:
         raise ValueError(f"invalid object key {key[:40]!r}...: longer than {MAX_KEY_BYTES} characters")

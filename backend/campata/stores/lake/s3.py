@@ -41,7 +41,7 @@ from minio.error import MinioException, S3Error
 
 from ._streams import HashingReader, SourceReadError
 from .base import Lake, LakeError, ObjectInfo, ObjectNotFoundError
-from .keys import validate_key, validate_prefix
+from .keys import validate_content_type, validate_key, validate_prefix
 
 MIN_PART_SIZE = 5 * 1024 * 1024
 """S3's smallest part of a multipart upload (all parts but the last)."""
@@ -102,6 +102,7 @@ class S3Lake(Lake):
 
     def put(self, key: str, data: BinaryIO, content_type: str = "application/octet-stream") -> ObjectInfo:
         validate_key(key)
+        validate_content_type(content_type)
         length = _remaining_length(data)
         try:
             if length is not None:
