@@ -1,0 +1,122 @@
+"""``campata demo``, ``import-ifc``, ``serve`` and ``rebuild-index`` on the embedded default."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from campata.cli import app
+from campata.demo.viaduct import DEMO_LATITUDE_DEG, DEMO_LONGITUDE_DEG, DEMO_SCENE_NAME
+from tests.backend.services.helpers import HOUSE_SAMPLE, TEST_PEPPER, settings_for
+
+
+@pytest.fixture
+def env(tmp_path: Path) -> dict[str, str]:
+    return {"CAMPATA_DATA_DIR": str(tmp_path / "data"), "CAMPATA_SECRET_KEY": TEST_PEPPER}
+
+
+def _run(env: dict[str, str], *args: str):
+    return CliRunner().invoke(app, list(args), env=env)
+
+
+def _open(env: dict[str, str]):
+    from campata.platform import open_platform
+
+    return open_platform(settings_for(Path(env["CAMPATA_DATA_DIR"])), start_jobs=False)
+
+
+def test_demo_loads_the_viaduct_into_the_volto_santo_scene_once(env: dict[str, str]) -> None:
+    first = _run(env, "demo")
+    assert first.exit_code == 0, first.output
+    assert f"created scene '{DEMO_SCENE_NAME}'" in first.stdout
+    assert ": ready;" in first.stdout and "IFC4X3_ADD2" in first.stdout
+    again = _run(env, "demo")
+    assert again.exit_code == 0 and "nothing to do" in again.stdout
+    skipped = _run(env, "demo", "--if-empty")
+    assert skipped.exit_code == 0 and "demo not loaded" in skipped.stdout
+    p = _open(env)
+    try:
+        (scene,) = p.index.list_scenes()
+        (model,) = p.index.list_models(scene.id)
+        assert scene.name == DEMO_SCENE_NAME
+        assert model.status == "ready" and model.element_count > 200
+        assert [n.model.id for n in p.index.models_near(DEMO_LATITUDE_DEG, DEMO_LONGITUDE_DEG, 200)] == [model.id]
+    finally:
+        p.close()
+
+
+def test_import_ifc_with_an_explicit_georeference(env: dict[str, str], shared_data: Path) -> None:
+    r = _run(env, "import-ifc", str(shared_data / HOUSE_SAMPLE), "--scene", "Houses", "--lat", "45.07",
+             "--lon", "7.68", "--alt", "240", "--azimuth", "15")
+    assert r.exit_code == 0, r.output
+    assert "created scene 'Houses'" in r.stdout and "(metadata)" in r.stdout and ": ready" in r.stdout
+    r = _run(env, "import-ifc", str(shared_data / HOUSE_SAMPLE), "--scene", "houses")
+    assert r.exit_code == 0 and "already holds this file" in r.stdout
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--lat", "91", "--lon", "14"], "latitude must lie in [-90, 90] degrees, got 91.0"),
+        (["--lat", "40"], "give both latitude and longitude"),
+    ],
+)
+def test_import_ifc_refuses_a_bad_georeference_on_stderr(env: dict[str, str], shared_data: Path, args, words) -> None:
+    r = _run(env, "import-ifc", str(shared_data / HOUSE_SAMPLE), "--scene", "s", *args)
+    assert r.exit_code == 1
+    assert words in r.stderr and r.stdout == ""
+
+
+def test_import_ifc_refuses_a_truncated_file_and_a_missing_one(env: dict[str, str], shared_data: Path,
+                                                               tmp_path: Path) -> None:
+    data = (shared_data / HOUSE_SAMPLE).read_bytes()
+    cut = tmp_path / "cut.ifc"
+    cut.write_bytes(data[: len(data) // 3])
+    r = _run(env, "import-ifc", str(cut), "--scene", "s")
+    assert r.exit_code == 1 and "truncated" in r.stderr
+    r = _run(env, "import-ifc", str(tmp_path / "absent.ifc"), "--scene", "s")
+    assert r.exit_code == 1 and "no such file" in r.stderr
+
+
+def test_serve_prints_the_first_admin_token_once_and_runs_uvicorn(env: dict[str, str],
+                                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    import uvicorn
+
+    from campata.auth import AuthStore
+
+    calls = []
+    monkeypatch.setattr(uvicorn, "run", lambda app, **kw: calls.append(kw))
+    r = _run(env, "serve", "--port", "8765")
+    assert r.exit_code == 0, r.output
+    token = next(line.strip() for line in r.stdout.splitlines() if line.strip().startswith("cmp_"))
+    store = AuthStore.open(settings_for(Path(env["CAMPATA_DATA_DIR"])))
+    try:
+        assert store.authenticate(token).role.value == "admin"
+    finally:
+        store.close()
+    assert calls == [{"host": "127.0.0.1", "port": 8765, "log_level": "info"}]
+    again = _run(env, "serve")
+    assert again.exit_code == 0 and "cmp_" not in again.stdout
+
+
+def test_serve_refuses_default_secrets_in_production(tmp_path: Path) -> None:
+    r = _run({"CAMPATA_DATA_DIR": str(tmp_path), "CAMPATA_MODE": "production"}, "serve")
+    assert r.exit_code == 1 and "CAMPATA_SECRET_KEY" in r.stderr
+
+
+def test_rebuild_index_restores_the_catalogue(env: dict[str, str], shared_data: Path) -> None:
+    assert _run(env, "import-ifc", str(shared_data / HOUSE_SAMPLE), "--scene", "s", "--lat", "45",
+                "--lon", "7").exit_code == 0
+    Path(env["CAMPATA_DATA_DIR"], "index.sqlite").unlink()
+    for suffix in ("-wal", "-shm"):
+        Path(env["CAMPATA_DATA_DIR"], "index.sqlite" + suffix).unlink(missing_ok=True)
+    r = _run(env, "rebuild-index")
+    assert r.exit_code == 0, r.output
+    assert "1 scene(s), 1 model(s)" in r.stdout
+    p = _open(env)
+    try:
+        assert [n.model.name for n in p.index.models_near(45.0, 7.0, 200)] == ["IfcOpenHouse_IFC4"]
+    finally:
+        p.close()
