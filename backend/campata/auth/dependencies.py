@@ -20,6 +20,7 @@ import threading
 from typing import Annotated
 
 from fastapi import Depends, HTTPException, Request, status
+from starlette.requests import HTTPConnection
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
 from campata.auth.roles import Role
@@ -56,8 +57,8 @@ _INVALID_TOKEN_MESSAGES = {
 }
 
 
-def get_auth_store(request: Request) -> AuthStore:
-    """The users-and-tokens store of the running app."""
+def get_auth_store(request: HTTPConnection) -> AuthStore:
+    """The users-and-tokens store of the running app (an HTTP request's or a WebSocket's)."""
     state = request.app.state
     platform_store = getattr(getattr(state, "platform", None), "auth", None)
     if isinstance(platform_store, AuthStore):
@@ -73,7 +74,12 @@ def get_auth_store(request: Request) -> AuthStore:
     return store
 
 
-AuthStoreDep = Annotated[AuthStore, Depends(get_auth_store)]
+async def _auth_store(request: HTTPConnection) -> AuthStore:
+    # No I/O once the store is open: resolved on the event loop, not in the thread pool.
+    return get_auth_store(request)
+
+
+AuthStoreDep = Annotated[AuthStore, Depends(_auth_store)]
 
 
 def _unauthorized(detail: str, error: str | None) -> HTTPException:
@@ -102,7 +108,7 @@ def current_user(
 def require_role(required: Role):
     """A dependency giving the calling user, 403 when their role is below ``required``."""
 
-    def user_with_role(user: Annotated[User, Depends(current_user)]) -> User:
+    async def user_with_role(user: Annotated[User, Depends(current_user)]) -> User:
         if not user.allows(required):
             detail = f"this needs the {required.value} role or above; {user.name!r} has {user.role.value}"
             raise HTTPException(
