@@ -124,6 +124,7 @@ def placement(
             "corners_wgs84": corners_wgs84.tolist(),
         },
         "frustum": {
+            # Apex at the camera; edges through the image corners (TL, TR, BR, BL), unit depth.
             "corner_rays_camera": image_corner_rays(intrinsics).tolist(),
             "corner_rays_enu": (image_corner_rays(intrinsics) @ r.T).tolist(),
         },
@@ -139,6 +140,8 @@ def placement(
                 "p_cameraInModel_m": cam_model.p_cameraInF.tolist(),
                 "q_cameraToModel": _q_json(cam_model.r_cameraToF),
                 "quad_corners_model_m": corners_model.tolist(),
+                # Frustum edges from the camera (apex p_cameraInModel_m), model units, unit depth.
+                "frustum_corner_rays_model": (image_corner_rays(intrinsics) @ a_inv.T).tolist(),
             }
         )
     return out

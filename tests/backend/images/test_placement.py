@@ -58,6 +58,9 @@ def test_corners_in_a_rotated_model_frame_follow_the_models_azimuth():
     # (about 2.5e-4 deg here), 3e-5 m at 8 m: hence 1e-4 m.
     np.testing.assert_allclose(corners[:, 1], -12.0, atol=1e-4)  # 8 m along the model's +Y
     np.testing.assert_allclose(corners[0], [25.0 - 8 * TAN30, -12.0, 1.6 + 8 * TAN_V], atol=1e-4)
+    # The frustum edges from the camera reach the quad corners at 8 m depth.
+    rays = np.array(model["frustum_corner_rays_model"])
+    np.testing.assert_allclose(np.array(model["p_cameraInModel_m"]) + 8.0 * rays, corners, atol=1e-9)
 
 
 def test_a_photo_without_orientation_has_no_placement():
