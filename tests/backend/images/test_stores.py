@@ -62,3 +62,16 @@ def test_ingest_is_all_or_nothing_on_each_graph_store_and_lake(swapped):
     else:
         assert original == f"/api/images/{img['id']}/file/original"
         assert client.get(original, headers=headers).content == data
+
+
+def test_deleting_a_photo_removes_it_from_each_graph_store_and_lake(swapped):
+    from campata.images import service as image_service
+
+    client, platform, info, headers = swapped
+    scene_graph = vocab.scene_iri(info["scene_id"])
+    before = platform.graph.triple_count(scene_graph)
+    img = upload(client, headers, pier_photo(info, seed=12)[0]).json()
+    assert platform.graph.triple_count(scene_graph) > before
+    image_service.delete_image(platform, img["id"])
+    assert platform.graph.triple_count(scene_graph) == before
+    assert list(platform.lake.list("images/")) == []
