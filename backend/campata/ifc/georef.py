@@ -383,13 +383,17 @@ def georeference_from_map_conversion(
     scale includes the map conversion's Scale and the projection's point scale factor
     (true metres = map metres / k). Heights are taken as orthometric (above mean sea level).
 
-    Accuracy of this local equivalent: exact at the origin; at 1 km from it the horizontal position
-    differs from the full conversion (IfcMapConversion + PROJ) by less than 1 mm in UTM (the change
-    of point scale factor and convergence across 1 km is of order 1e-6); the height differs by the
-    Earth's curvature, d^2 / (2 R) = 7.8 cm at 1 km, because the map conversion keeps heights
-    above the curved geoid while the tangent-frame similarity keeps the model plane flat (measured
-    in tests/backend/ifc/test_georef.py). Models of a few hundred metres, the scenes the platform
-    serves, stay below 1 cm.
+    Accuracy of this local equivalent: exact at the origin; at 1 km from it (at model height 0)
+    the horizontal position differs from the full conversion (IfcMapConversion + PROJ) by less than
+    1 mm in UTM (the change of point scale factor and convergence across 1 km is of order 1e-6);
+    the height differs by the Earth's curvature, d^2 / (2 R) = 7.8 cm at 1 km, because the map
+    conversion keeps heights above the curved geoid while the tangent-frame similarity keeps the
+    model plane flat (measured in tests/backend/ifc/test_georef.py). Away from model height 0 two
+    smaller terms add: |z| d / R horizontally (the tangent frame keeps the origin's vertical) and
+    |scale - 1| |z| vertically (the similarity's one scale also stretches heights, which a map
+    conversion does not grid-scale: 0.4 mm per metre of height in UTM near the central meridian,
+    none for a model with a combined scale factor such as the demo viaduct). Models of a few
+    hundred metres, the scenes the platform serves, stay below 1 cm (tests/vectors/model-georef.json).
 
     Returns None when the file has no map conversion or its CRS is not known to PROJ; in the
     latter case auto_georeference falls back to the site reference.
