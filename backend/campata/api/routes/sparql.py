@@ -299,20 +299,41 @@ def _run(graph: GraphStore, text: str, result_format: ResultFormat | str, timeou
     return result, result_format
 
 
-@router.api_route(
-    "/sparql",
-    methods=["GET", "POST"],
-    summary="SPARQL 1.1 query endpoint (read-only)",
-    responses={
-        200: {"description": "The query answer in the negotiated format"},
-        400: {"description": "Syntax error, update, or unsupported dataset parameters"},
-        406: {"description": "No acceptable serialisation for this query form"},
-        413: {"description": "Query body too large"},
-        414: {"description": "GET URL too long"},
-        415: {"description": "Unsupported request body"},
-        503: {"description": "Query time limit reached, or graph store unavailable"},
+_OPENAPI_PARAMETERS = [
+    {"name": "query", "in": "query", "schema": {"type": "string"},
+     "description": "SPARQL 1.1 query text (GET; on POST it may also be a form field or the body)"},
+    {"name": "format", "in": "query", "schema": {"type": "string", "enum": sorted(_FORMAT_NAMES)},
+     "description": "Result format, overriding Accept (for browsers)"},
+    {"name": "timeout", "in": "query", "schema": {"type": "number", "exclusiveMinimum": 0},
+     "description": "Seconds; at most the endpoint's own limit"},
+]  # fmt: skip
+_OPENAPI_BODY = {
+    "required": False,
+    "content": {
+        "application/sparql-query": {"schema": {"type": "string"}},
+        "application/x-www-form-urlencoded": {
+            "schema": {"type": "object", "properties": {"query": {"type": "string"}}, "required": ["query"]}
+        },
     },
-)
+}
+
+
+_OPENAPI_RESPONSES = {
+    200: {"description": "The query answer in the negotiated format"},
+    400: {"description": "Syntax error, update, federated query, or unsupported dataset parameters"},
+    406: {"description": "No acceptable serialisation for this query form"},
+    413: {"description": "Query body too large"},
+    414: {"description": "GET URL too long"},
+    415: {"description": "Unsupported request body (SPARQL Update included)"},
+    503: {"description": "Query time limit reached, or graph store unavailable"},
+}
+_SUMMARY = "SPARQL 1.1 query endpoint (read-only)"
+
+
+@router.get("/sparql", summary=_SUMMARY, responses=_OPENAPI_RESPONSES,
+            openapi_extra={"parameters": _OPENAPI_PARAMETERS})  # fmt: skip
+@router.post("/sparql", summary=_SUMMARY, responses=_OPENAPI_RESPONSES,
+             openapi_extra={"parameters": _OPENAPI_PARAMETERS, "requestBody": _OPENAPI_BODY})  # fmt: skip
 async def read_sparql(request: Request, user: ViewerUser, graph: GraphDep, settings: SettingsDep) -> Response:
     """Run a SPARQL 1.1 query (SELECT, ASK, CONSTRUCT, DESCRIBE) over the union of all named graphs."""
     protocol = await _protocol_request(request)
