@@ -23,7 +23,6 @@ import hashlib
 import logging
 import math
 import threading
-from collections.abc import Callable
 from dataclasses import dataclass, fields
 from datetime import UTC, datetime
 from typing import TYPE_CHECKING
@@ -226,6 +225,8 @@ def sweep_orphans(platform: Platform, store: ImageStore) -> int:
         if store.exists(sha):
             store.forget_orphan(key)
             continue
+        if store.claimed(sha):  # being ingested right now: its objects may be the live ones
+            continue
         try:
             platform.lake.delete(key)
         except LakeError:
@@ -242,7 +243,6 @@ def ingest_image(
     filename: str = "photo.jpg",
     scene_id: str | None = None,
     author: str | None = None,
-    on_stage: Callable[[str], None] | None = None,
 ) -> IngestOutcome:
     """Validate, register and store one photo (module docstring). All-or-nothing."""
     settings = platform.settings

@@ -182,6 +182,8 @@ class ImageStore:
                   d.distance_m) for d in rec.depicts],
             )
             db.execute("DELETE FROM image_claims WHERE sha256 = ?", (rec.sha256,))
+            # Objects a failed earlier attempt left under the same keys are this image's now.
+            db.execute("DELETE FROM image_orphans WHERE sha256 = ?", (rec.sha256,))
 
     def delete(self, sha256: str) -> None:
         with self.index.write() as db:
@@ -271,6 +273,10 @@ class ImageStore:
         finally:
             with self.index.write() as db:
                 db.execute("DELETE FROM image_claims WHERE sha256 = ?", (sha256,))
+
+    def claimed(self, sha256: str) -> bool:
+        row = self.index.read().execute("SELECT claimed_at FROM image_claims WHERE sha256 = ?", (sha256,)).fetchone()
+        return row is not None and time.time() - row[0] <= CLAIM_STALE_S
 
     # ---- orphans ---------------------------------------------------------------------------------
     def note_orphans(self, sha256: str, keys: list[str]) -> None:

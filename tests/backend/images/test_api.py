@@ -377,3 +377,25 @@ def test_a_manager_deletes_a_photo_with_its_triples_rows_and_files(app_env, demo
     assert list(platform.lake.list("images/")) == []
     assert client.get(f"/api/images/{img['id']}", headers=viewer).status_code == 404
     assert client.get("/api/images", params={"element": img["depicts"][0]["global_id"]}, headers=viewer).json()["count"] == 0
+
+
+def test_a_retried_photo_keeps_the_objects_its_failed_attempt_left(app_env):
+    client, app, info, inspector, viewer = app_env
+    platform = app.state.platform
+    real = platform.lake
+
+    class DownAfterOnePut(LakeFailingAfter):
+        def delete(self, key):
+            raise LakeError("connection refused")
+
+    photo = pier_photo(info, seed=10)[0]
+    platform.lake = DownAfterOnePut(real, ok_puts=1)
+    try:
+        assert upload(client, inspector, photo).status_code == 503
+    finally:
+        platform.lake = real
+    retry = upload(client, inspector, photo).json()
+    assert upload(client, inspector, pier_photo(info, seed=13)[0]).status_code == 201  # sweeps orphans
+    sha = retry["id"]
+    assert len(list(real.list(f"images/{sha[:2]}/{sha}/"))) == 3
+    assert client.get(retry["urls"]["web"], headers=viewer).status_code == 200
