@@ -2,8 +2,8 @@
 
 ``open_platform(settings)`` opens everything a process needs (the API's lifespan, the CLI commands,
 tests) and registers the job handlers; ``close()`` stops the workers and releases every file and
-connection. The job runner starts unless ``start_jobs=False`` (a process that only reads, or a CLI
-command that runs its jobs in the foreground with ``platform.jobs.run_pending()``).
+connection. The job runner starts in the process that runs the parser service (see
+:func:`open_platform`).
 """
 
 from __future__ import annotations
@@ -56,12 +56,15 @@ class Platform:
                 log.exception("closing the %s failed", name)
 
 
-def open_platform(settings: Settings, *, start_jobs: bool = True, isolate_jobs: bool | None = None,
+def open_platform(settings: Settings, *, start_jobs: bool | None = None, isolate_jobs: bool | None = None,
                   job_workers: int | None = None, graph: GraphStore | None = None,
                   lake: Lake | None = None) -> Platform:
     """Open the stores named by ``settings`` and, unless told otherwise, start the job workers.
 
-    ``isolate_jobs`` and ``job_workers`` default to ``settings.jobs_isolated`` and
+    ``start_jobs`` defaults to whether this process runs the parser service
+    (``settings.service_enabled("parser")``: yes in ``campata serve``, which runs them all; in a
+    deployment of one service per process, only the parser's process runs jobs, the others queue
+    them in the shared index). ``isolate_jobs`` and ``job_workers`` default to ``settings.jobs_isolated`` and
     ``settings.job_workers``. ``graph`` and ``lake`` replace the configured stores (tests, tools).
     Deletions a previous process left unfinished are completed first (see
     :func:`campata.services.models.resume_deletions`).
@@ -94,6 +97,8 @@ def open_platform(settings: Settings, *, start_jobs: bool = True, isolate_jobs: 
         model_service.resume_deletions(platform)
     except Exception:
         log.exception("could not finish the interrupted deletions; they will be retried")
+    if start_jobs is None:
+        start_jobs = settings.service_enabled("parser")
     if start_jobs:
         platform.jobs.start()
     return platform

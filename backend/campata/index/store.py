@@ -491,11 +491,16 @@ class Index:
             min_xyz=coords[:, :3].copy(), max_xyz=coords[:, 3:].copy(),
         )
 
-    def model_georeference(self, model_id: str) -> dict[str, Any] | None:
-        """The georeference in force for a model (keys of :class:`campata.ifc.georef.Georeference`:
-        latitude_deg, longitude_deg, altitude_m, azimuth_deg, scale, source, ...), or None."""
+    def model_georeference(self, model_id: str):
+        """The georeference in force for a model as a :class:`campata.ifc.georef.Georeference`
+        (explicit metadata, map conversion or site reference: see its ``source``), or None when the
+        model is unknown or not georeferenced. ``ModelRecord.georeference`` holds the same as a dict."""
         model = self.get_model(model_id)
-        return model.georeference if model else None
+        if model is None or not model.georeference:
+            return None
+        from campata.services.models import georef_from_dict
+
+        return georef_from_dict(model.georeference)
 
     # ---- proximity -------------------------------------------------------------------------
     def models_near(self, lat_deg: float, lon_deg: float, radius_m: float = 200.0,

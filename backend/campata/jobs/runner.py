@@ -126,17 +126,16 @@ class JobRunner:
 
     # ---- running -------------------------------------------------------------------------------
     def recover(self) -> list[str]:
-        """Clean up and queue again the jobs a dead process left running; returns their ids."""
+        """Clean up and queue again the jobs a dead process left running; returns their ids.
+
+        A running job is taken as abandoned when its worker is a process of this host that no
+        longer exists (or this very process, from an earlier runner), or when it has not reported
+        for :data:`HEARTBEAT_STALE_S` (a worker on another host).
+        """
         host = socket.gethostname()
-        dead = []
-        for job in self.index.stale_running_jobs(older_than_s=0.0):
-            worker = job.worker or ""
-            parts = worker.split(":")
-            same_host_dead = len(parts) >= 2 and parts[0] == host and parts[1].isdigit() and not _pid_alive(
-                int(parts[1])
-            )
-            if same_host_dead or worker.startswith(f"{host}:{os.getpid()}:"):
-                dead.append(worker)
+        running = self.index.stale_running_jobs(older_than_s=0.0)
+        dead = [job.worker for job in running
+                if job.worker and job.worker != self.worker_id and _worker_dead(job.worker, host)]
         recovered = []
         for job in self.index.stale_running_jobs(older_than_s=HEARTBEAT_STALE_S, dead_workers=dead):
             handler = self._handlers.get(job.kind)
@@ -229,6 +228,15 @@ class JobRunner:
             return
         self.index.update_job(job.id, status="done", stage="done", percent=100.0, message=message,
                               finished_at=utc_now())
+
+
+def _worker_dead(worker: str, host: str) -> bool:
+    """Whether a worker id ``host:pid:nonce`` names a process of this host that is gone."""
+    parts = worker.split(":")
+    if len(parts) < 3 or parts[0] != host or not parts[1].isdigit():
+        return False
+    pid = int(parts[1])
+    return pid == os.getpid() or not _pid_alive(pid)
 
 
 def _pid_alive(pid: int) -> bool:

@@ -248,13 +248,18 @@ def import_file(
 
 
 def _undo_import(platform: Platform, model: ModelRecord, created_object: bool) -> None:
-    """Compensate a half-done import (best effort, every step idempotent)."""
-    for step in (
+    """Compensate a half-done import (best effort; every step is idempotent)."""
+
+    def drop_stored_file() -> None:
+        if created_object and platform.index.source_key_references(model.source_key) == 0:
+            platform.lake.delete(model.source_key)
+
+    steps = (
         lambda: catalogue.remove_model(platform.graph, model.scene_id, model.id),
         lambda: platform.index.delete_model(model.id),
-        lambda: (created_object and platform.index.source_key_references(model.source_key) == 0
-                 and platform.lake.delete(model.source_key)),
-    ):
+        drop_stored_file,
+    )
+    for step in steps:
         try:
             step()
         except Exception:

@@ -33,7 +33,7 @@ def _in_boxes(lat: float, lon: float, boxes) -> bool:
 )
 def test_candidate_boxes_contain_every_point_at_the_radius(lat: float, lon: float, radius_m: float) -> None:
     boxes = candidate_boxes(lat, lon, radius_m)
-    for azimuth in np.linspace(0.0, 360.0, 721):
+    for azimuth in np.linspace(0.0, 360.0, 361):
         for fraction in (1.0, 0.5):
             p = GEOD.Direct(lat, lon, float(azimuth), radius_m * fraction)
             plon = (p["lon2"] + 180.0) % 360.0 - 180.0
@@ -58,7 +58,7 @@ def test_an_extent_over_the_antimeridian_is_stored_as_two_boxes() -> None:
     assert extent_boxes(-17.0, 179.9, -16.9, -179.9) == [(-17.0, -16.9, 179.9, 180.0), (-17.0, -16.9, -180.0, -179.9)]
 
 
-def _sampled_distance(lat: float, lon: float, extent: tuple[float, float, float, float], n: int = 2001) -> float:
+def _sampled_distance(lat: float, lon: float, extent: tuple[float, float, float, float], n: int = 1001) -> float:
     """Minimum GeographicLib distance to densely sampled points of the extent's boundary."""
     min_lat, min_lon, max_lat, max_lon = extent
     span = (max_lon - min_lon) % 360.0

@@ -171,3 +171,18 @@ def test_a_queued_job_is_claimed_by_exactly_one_worker(tmp_path: Path, index: In
     other.close()
     got = [c for c in claims if c is not None]
     assert len(got) == 1 and got[0].status == "running" and got[0].attempts == 1
+
+
+def test_model_georeference_is_a_georeference_object_or_none(index: Index) -> None:
+    from campata.ifc.georef import Georeference, model_to_wgs84
+
+    index.put_model(_model("plain"))
+    index.put_model(_model("placed"))
+    index.update_model("placed", georeference={"latitude_deg": 40.86919, "longitude_deg": 14.25741, "altitude_m": 62.0,
+                                              "azimuth_deg": 332.0, "scale": 1.0, "source": "map_conversion",
+                                              "crs": "EPSG:32633"})
+    assert index.model_georeference("plain") is None and index.model_georeference("absent") is None
+    g = index.model_georeference("placed")
+    assert isinstance(g, Georeference) and g.source == "map_conversion" and g.crs == "EPSG:32633"
+    lat, lon, alt = model_to_wgs84(g, (0.0, 0.0, 0.0))
+    assert (round(lat, 9), round(lon, 9), round(alt, 6)) == (40.86919, 14.25741, 62.0)

@@ -135,3 +135,24 @@ def test_an_import_whose_converter_process_dies_fails_the_model_and_removes_part
     assert vocab.model_iri(model.id) not in p.graph.named_graphs()
     assert [o.key for o in p.lake.list("")] == [model.source_key]
     assert list(p.tmp_dir.iterdir()) == []
+
+
+def test_a_job_of_a_dead_process_on_this_host_is_recovered_without_waiting_for_its_heartbeat(
+    runner: JobRunner,
+) -> None:
+    import socket
+    import subprocess
+    import sys
+
+    gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    dead_worker = f"{socket.gethostname()}:{int(gone.stdout)}:abcd"
+    handler = Recorder(lambda job, progress: "ran")
+    runner.register("k", handler)
+    job = runner.submit("k")
+    runner.index.claim_job(dead_worker, ("k",))
+    alive = runner.submit("k")
+    runner.index.claim_job(f"{socket.gethostname()}:{__import__('os').getppid()}:efgh", ("k",))  # a live process
+    assert runner.recover() == [job.id]
+    assert runner.index.get_job(job.id).status == "queued"
+    assert runner.index.get_job(alive.id).status == "running"
+    assert handler.cleaned == [job.id]
