@@ -45,3 +45,30 @@ def test_import_images_registers_files_and_says_why_others_are_not(env, tmp_path
 def test_import_images_refuses_a_missing_folder(env, tmp_path):
     result = CliRunner().invoke(app, ["import-images", str(tmp_path / "nope"), "--scene", "Volto Santo"])
     assert result.exit_code != 0
+
+
+def test_an_import_stopped_by_a_store_failure_resumes_where_it_stopped(env, tmp_path, monkeypatch):
+    from campata.images import service as image_service
+    from campata.stores.lake.base import LakeError
+
+    photos = tmp_path / "photos"
+    photos.mkdir()
+    for i in range(3):
+        (photos / f"p{i}.jpg").write_bytes(pier_photo(env, seed=30 + i)[0])
+    real = image_service.ingest_image
+    calls = {"n": 0}
+
+    def lake_goes_down(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise LakeError("connection refused")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(image_service, "ingest_image", lake_goes_down)
+    first = CliRunner().invoke(app, ["import-images", str(photos), "--scene", "Volto Santo"])
+    assert first.exit_code == 1
+    assert "registered 1, unregistered 0, rejected 0, already imported 0" in first.output
+    monkeypatch.setattr(image_service, "ingest_image", real)
+    second = CliRunner().invoke(app, ["import-images", str(photos), "--scene", "Volto Santo"])
+    assert second.exit_code == 0, second.output
+    assert "registered 2, unregistered 0, rejected 0, already imported 1" in second.output
