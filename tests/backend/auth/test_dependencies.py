@@ -112,3 +112,38 @@ def test_the_first_admin_token_is_issued_once(settings: Settings, client: TestCl
 def test_no_first_admin_is_made_when_users_exist(settings: Settings):
     create_user_with_token(settings, "ada", Role.VIEWER)
     assert ensure_first_admin(settings) is None
+
+
+def test_services_starting_together_create_one_first_admin(settings: Settings):
+    """Several processes call ensure_first_admin at once (the containers of a deployment): one
+    admin and one token come out."""
+    import subprocess
+    import sys
+
+    script = (
+        "import sys\n"
+        "from campata.config import Settings\n"
+        "from campata.auth.dependencies import ensure_first_admin\n"
+        "settings = Settings(_env_file=None, data_dir=sys.argv[1], secret_key=sys.argv[2])\n"
+        "print(ensure_first_admin(settings) or '')\n"
+    )
+    settings.data_dir.mkdir(parents=True, exist_ok=True)
+    processes = [
+        subprocess.Popen(
+            [sys.executable, "-c", script, str(settings.data_dir), settings.secret_key],
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        for _ in range(4)
+    ]
+    outputs = [process.communicate(timeout=120)[0].strip() for process in processes]
+    assert all(process.returncode == 0 for process in processes)
+    tokens = [output for output in outputs if output]
+    assert len(tokens) == 1
+    store = AuthStore.open(settings)
+    try:
+        assert [(user.name, user.role) for user in store.list_users()] == [("admin", Role.ADMIN)]
+        assert store.authenticate(tokens[0]).name == "admin"
+        assert len(store.list_tokens()) == 1
+    finally:
+        store.close()

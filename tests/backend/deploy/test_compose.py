@@ -394,6 +394,19 @@ def test_every_proxied_prefix_belongs_to_a_router_of_its_service(monkeypatch):
                 assert base in prefixes_of[target] | {health_prefix}, f"{pattern} -> {target}"
 
 
+def test_the_proxy_lets_through_an_upload_the_platform_accepts(monkeypatch):
+    settings = _settings_of(PLATFORM_SERVICES["scenes"], monkeypatch, STRONG_SECRETS)
+    (limit,) = [
+        handler["max_size"]
+        for route in _site_routes()
+        for handler in route["handle"]
+        if handler["handler"] == "request_body"
+    ]
+    multipart_envelope = 64 * 1024
+    assert limit >= settings.max_ifc_upload_bytes + multipart_envelope
+    assert limit >= settings.max_image_upload_bytes + multipart_envelope
+
+
 def test_the_browser_client_is_served_for_every_other_path():
     assert proxy_target("/") == "static"
     assert proxy_target("/inspector/index.html") == "static"
