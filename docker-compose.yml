@@ -24,6 +24,9 @@ x-campata: &campata
     CAMPATA_DATA_DIR: /var/lib/campata
     CAMPATA_HOST: 0.0.0.0
     CAMPATA_PORT: "8000"
+    # uvicorn trusts X-Forwarded-Proto/For from the proxy, the only client on the internal network,
+    # so absolute URLs the services write (e.g. the SPARQL service description) say https://.
+    FORWARDED_ALLOW_IPS: "*"
     CAMPATA_GRAPH: sparql
     CAMPATA_GRAPH_QUERY_URL: http://oxigraph:7878/query
     CAMPATA_GRAPH_UPDATE_URL: http://oxigraph:7878/update

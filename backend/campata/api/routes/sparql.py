@@ -14,11 +14,11 @@ Implements the query operation of the SPARQL 1.1 Protocol (W3C Recommendation, 2
 - ``GET /sparql`` without a query returns the SPARQL 1.1 Service Description (§2) in Turtle.
 
 Refused, with a message saying why: SPARQL Update in any form (the endpoint is read-only; the graph
-changes through the platform API), SERVICE clauses (both stores would otherwise send HTTP requests
-wherever a client points them, from inside the deployment's network), ``default-graph-uri`` / ``named-graph-uri`` (use FROM / FROM
-NAMED in the query), query text over :data:`MAX_QUERY_BYTES` (413) or a GET URL over
-:data:`MAX_URL_QUERY_BYTES` (414), syntax errors (400 with the parser's message), a query past its
-time limit (503). Every request needs a viewer token.
+changes through the platform API); SERVICE clauses (both stores would otherwise send HTTP requests
+wherever a client points them, from inside the deployment's network); ``default-graph-uri`` and
+``named-graph-uri`` (use FROM / FROM NAMED in the query); query text over :data:`MAX_QUERY_BYTES`
+(413) or a GET URL over :data:`MAX_URL_QUERY_BYTES` (414); syntax errors (400 with the parser's
+message); a query past its time limit (503). Every request needs a viewer token.
 """
 
 from __future__ import annotations
