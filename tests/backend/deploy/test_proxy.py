@@ -27,6 +27,8 @@ import pytest
 import uvicorn
 import websockets
 
+from campata.auth import Role
+from campata.auth.testing import bearer, create_user_with_token
 from campata.config import Settings
 from campata.main import SERVICE_ROUTERS, create_app
 
@@ -94,6 +96,9 @@ def proxy(tmp_path_factory) -> Iterator[tuple[str, ssl.SSLContext]]:
     try:
         for service in SERVICE_ROUTERS:
             settings = Settings(_env_file=None, data_dir=tmp / service, services=service, secret_key="proxy-test")
+            if service == "sparql":
+                _, token = create_user_with_token(settings, "reader", Role.VIEWER)
+                (tmp / "sparql-token").write_text(token)
             port = _free_port()
             servers.append(_serve(_Stamp(create_app(settings), service), port))
             upstreams[f"{service}:8000"] = f"127.0.0.1:{port}"
@@ -132,7 +137,7 @@ def proxy(tmp_path_factory) -> Iterator[tuple[str, ssl.SSLContext]]:
                     process.kill()
                     raise RuntimeError(f"caddy did not start: {process.stderr.read().decode()[-2000:]}")
                 time.sleep(0.2)
-            yield f"https://localhost:{port}", context
+            yield f"https://localhost:{port}", context, (tmp / "sparql-token").read_text()
         finally:
             process.terminate()
             process.wait(timeout=30)
@@ -160,7 +165,7 @@ def proxy(tmp_path_factory) -> Iterator[tuple[str, ssl.SSLContext]]:
     ],
 )
 def test_the_proxy_sends_each_path_over_tls_to_its_service(proxy, path: str, service: str):
-    base, context = proxy
+    base, context, _ = proxy
     answer = httpx.get(base + path, verify=context, timeout=30)
     assert answer.headers.get(SERVICE_HEADER) == service, (answer.status_code, answer.text[:200])
     assert answer.headers["strict-transport-security"].startswith("max-age=")
@@ -169,7 +174,7 @@ def test_the_proxy_sends_each_path_over_tls_to_its_service(proxy, path: str, ser
 
 
 def test_the_proxy_serves_the_client_for_every_other_path(proxy):
-    base, context = proxy
+    base, context, _ = proxy
     for path in ("/", "/inspector", "/scenes/volto-santo"):
         answer = httpx.get(base + path, verify=context, timeout=30)
         assert answer.status_code == 200
@@ -178,7 +183,7 @@ def test_the_proxy_serves_the_client_for_every_other_path(proxy):
 
 
 def test_the_proxy_relays_the_ntrip_websocket(proxy):
-    base, context = proxy
+    base, context, _ = proxy
     url = base.replace("https://", "wss://") + "/api/ntrip/stream"
 
     async def first_message() -> dict:
@@ -188,3 +193,12 @@ def test_the_proxy_relays_the_ntrip_websocket(proxy):
     message = asyncio.run(first_message())
     # The ntrip service itself answered over the upgraded connection: it asks for a token.
     assert message["type"] == "error"
+
+
+def test_a_sparql_query_through_the_proxy_is_answered_and_described_as_https(proxy):
+    base, context, token = proxy
+    answer = httpx.get(base + "/sparql", params={"query": "ASK {}"}, headers=bearer(token), verify=context, timeout=30)
+    assert answer.status_code == 200 and answer.json()["boolean"] is True
+    description = httpx.get(base + "/sparql", headers=bearer(token), verify=context, timeout=30)
+    # The service trusts the proxy's X-Forwarded-Proto: the endpoint it names is the public one.
+    assert f"sd:endpoint <{base}/sparql>" in description.text
