@@ -56,5 +56,17 @@ test('a NUS receiver streaming UBX gives the page the fixes pyubx2 decodes', asy
   const recorded = Buffer.concat(records.map((r) => Buffer.from(r.data, 'base64')));
   expect(recorded.equals(Buffer.from(log.subarray(0, recorded.length)))).toBe(true);
   expect(records.every((r) => r.service === NUS && r.characteristic === NUS_TX)).toBe(true);
+
+  // Corrections: real RTCM 3 frames written to NUS RX in 20-byte pieces, without response.
+  const rtcmLog = gnssLog('pygnssutils-testdata/pygpsdata-rtcm3.log');
+  const rtcmFrames = referenceDecode('pygnssutils-testdata/pygpsdata-rtcm3.log').frames
+    .filter(([offset]) => rtcmLog[offset] === 0xd3).slice(0, 12)
+    .map(([offset, length]) => Array.from(rtcmLog.subarray(offset, offset + length)));
+  const total = rtcmFrames.reduce((n, f) => n + f.length, 0);
+  await page.evaluate((frames) => frames.forEach((f) => window.campataRtk.connection.writeRtcm(Uint8Array.from(f))), rtcmFrames);
+  await expect.poll(() => receiver.writes(NUS_RX).reduce((n, w) => n + w.length, 0), { timeout: 20_000 }).toBe(total);
+  expect(Buffer.concat(receiver.writes(NUS_RX))).toEqual(Buffer.from(rtcmFrames.flat()));
+  expect(Math.max(...receiver.writes(NUS_RX).map((w) => w.length))).toBe(20);
+  expect(new Set(receiver.writeTypes(NUS_RX))).toEqual(new Set(['write-without-response']));
   await receiver.close();
 });

@@ -1,7 +1,7 @@
 /**
  * Test page for the RTK connection: the real Web Bluetooth code path (connection.ts) wired to a
  * button, with the parsed fixes and the status exposed on `window.campataRtk` and in the DOM.
- * URL parameters tune the connection: mode, fallback (ms), reconnect (initial delay, ms), chunk.
+ * URL parameters tune the connection: mode, fallback (ms), poll (ms), reconnect (initial delay, ms), chunk.
  */
 
 import type { FixRecord } from '../../src/session/types.ts';
@@ -16,6 +16,7 @@ const list = document.querySelector('#fixes') as HTMLElement;
 const rtk = new RtkConnection({
   mode: (params.get('mode') as 'auto' | 'notify' | 'poll' | null) ?? 'auto',
   notifyFallback_ms: Number(params.get('fallback') ?? 3000),
+  pollInterval_ms: Number(params.get('poll') ?? 0),
   reconnect: { initialDelay_ms: Number(params.get('reconnect') ?? 500), factor: 2, maxDelay_ms: 30_000 },
   rtcmChunk_bytes: Number(params.get('chunk') ?? 20),
   record: true,

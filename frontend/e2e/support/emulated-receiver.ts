@@ -35,6 +35,8 @@ export class EmulatedReceiver {
   private readonly answeredPrompts = new Set<string>();
   /** Answer the next N connection attempts with an HCI error (reconnect backoff tests). */
   failConnections = 0;
+  private afterRead: { characteristic: EmulatedCharacteristic; resolve: () => void } | null = null;
+  private services: ServiceSpec[] = [];
   readonly gattOperations: { type: string; code: number; at: number }[] = [];
 
   private constructor(
@@ -51,20 +53,8 @@ export class EmulatedReceiver {
     await browserSession.send('BluetoothEmulation.simulatePreconnectedPeripheral', {
       address: options.address, name: options.name, manufacturerData: [], knownServiceUuids: options.services.map((s) => s.uuid),
     });
-    for (const service of options.services) {
-      const { serviceId } = await browserSession.send('BluetoothEmulation.addService', { address: options.address, serviceUuid: service.uuid });
-      for (const spec of service.characteristics) {
-        const { characteristicId } = await browserSession.send('BluetoothEmulation.addCharacteristic', {
-          serviceId, characteristicUuid: spec.uuid, properties: spec.properties,
-        });
-        if (spec.properties.notify) {
-          await browserSession.send('BluetoothEmulation.addDescriptor', { characteristicId, descriptorUuid: CCCD });
-        }
-        const c: EmulatedCharacteristic = { id: characteristicId, uuid: spec.uuid, queue: [], pendingReads: 0, writes: [], writeTypes: [], reads: 0 };
-        receiver.byUuid.set(spec.uuid, c);
-        receiver.byId.set(characteristicId, c);
-      }
-    }
+    receiver.services = options.services;
+    await receiver.addServices();
     browserSession.on('BluetoothEmulation.gattOperationReceived', (event) => {
       const fail = event.type === 'connection' && receiver.failConnections > 0;
       if (fail) receiver.failConnections--;
@@ -81,9 +71,12 @@ export class EmulatedReceiver {
       } else if (event.type === 'write') {
         c.writes.push(new Uint8Array(Buffer.from(event.data ?? '', 'base64')));
         c.writeTypes.push(event.writeType ?? '');
-        void browserSession.send('BluetoothEmulation.simulateCharacteristicOperationResponse', {
-          characteristicId: c.id, type: 'write', code: 0,
-        });
+        // A write without response gets no answer (the ATT Write Command has none).
+        if (event.writeType !== 'write-without-response') {
+          void browserSession.send('BluetoothEmulation.simulateCharacteristicOperationResponse', {
+            characteristicId: c.id, type: 'write', code: 0,
+          });
+        }
       } else {
         void browserSession.send('BluetoothEmulation.simulateCharacteristicOperationResponse', {
           characteristicId: c.id, type: event.type, code: 0,
@@ -105,6 +98,27 @@ export class EmulatedReceiver {
     return receiver;
   }
 
+  private async addServices(): Promise<void> {
+    for (const service of this.services) {
+      const { serviceId } = await this.browserSession.send('BluetoothEmulation.addService', { address: this.address, serviceUuid: service.uuid });
+      for (const spec of service.characteristics) {
+        const { characteristicId } = await this.browserSession.send('BluetoothEmulation.addCharacteristic', {
+          serviceId, characteristicUuid: spec.uuid, properties: spec.properties,
+        });
+        if (spec.properties.notify) {
+          await this.browserSession.send('BluetoothEmulation.addDescriptor', { characteristicId, descriptorUuid: CCCD });
+        }
+        const previous = this.byUuid.get(spec.uuid);
+        const c: EmulatedCharacteristic = previous ?? { id: characteristicId, uuid: spec.uuid, queue: [], pendingReads: 0, writes: [], writeTypes: [], reads: 0 };
+        if (previous) this.byId.delete(previous.id);
+        c.id = characteristicId;
+        c.pendingReads = 0;
+        this.byUuid.set(spec.uuid, c);
+        this.byId.set(characteristicId, c);
+      }
+    }
+  }
+
   /** Queues values of a characteristic; each answers one pending read of the page. */
   feed(uuid: string, values: Uint8Array[]): void {
     const c = this.characteristic(uuid);
@@ -117,6 +131,11 @@ export class EmulatedReceiver {
     return this.characteristic(uuid).queue.length;
   }
 
+  /** Reads answered so far. */
+  reads(uuid: string): number {
+    return this.characteristic(uuid).reads;
+  }
+
   writes(uuid: string): Uint8Array[] {
     return this.characteristic(uuid).writes;
   }
@@ -125,9 +144,24 @@ export class EmulatedReceiver {
     return this.characteristic(uuid).writeTypes;
   }
 
+  /**
+   * Drops the link once the queued values of `uuid` have been read. Chromium's emulation does not
+   * complete a disconnection while a read is pending, so the drop comes right after the last read
+   * is answered, before the page's next one (the page must poll with a pause). The peripheral then loses its GATT database,
+   * as after a real disconnection; it is served again for the reconnection.
+   */
+  async disconnectWhenDrained(uuid: string): Promise<void> {
+    const c = this.characteristic(uuid);
+    await new Promise<void>((resolve) => {
+      this.afterRead = { characteristic: c, resolve };
+      this.answerReads(c);
+    });
+  }
+
+  /** Drops the link now (no read may be pending: use in notify mode). */
   async disconnect(): Promise<void> {
     await this.browserSession.send('BluetoothEmulation.simulateGATTDisconnection', { address: this.address });
-    for (const c of this.byId.values()) c.pendingReads = 0; // reads of the dropped link are gone
+    await this.addServices();
   }
 
   async close(): Promise<void> {
@@ -147,9 +181,18 @@ export class EmulatedReceiver {
       const value = c.queue.shift() as Uint8Array;
       c.pendingReads--;
       c.reads++;
-      void this.browserSession.send('BluetoothEmulation.simulateCharacteristicOperationResponse', {
+      const answered = this.browserSession.send('BluetoothEmulation.simulateCharacteristicOperationResponse', {
         characteristicId: c.id, type: 'read', code: 0, data: b64(value),
       });
+      if (this.afterRead?.characteristic === c && c.queue.length === 0) {
+        const { resolve } = this.afterRead;
+        this.afterRead = null;
+        void answered
+          .then(() => this.browserSession.send('BluetoothEmulation.simulateGATTDisconnection', { address: this.address }))
+          .then(() => this.addServices())
+          .then(resolve);
+        return;
+      }
     }
   }
 }

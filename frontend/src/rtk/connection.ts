@@ -111,6 +111,8 @@ export class RtkConnection {
   private messageTimes: number[] = [];
   private lastFixT: number | null = null;
   private lastValueT: number | null = null;
+  /** Characteristics (uuid) that delivered a value on the current link. */
+  private readonly delivered = new Set<string>();
   private records: BleRecord[] = [];
   private rtcmQueue: Uint8Array<ArrayBuffer>[] = [];
   private rtcmQueued = 0;
@@ -319,6 +321,7 @@ export class RtkConnection {
     const gatt = device.gatt;
     if (!gatt) throw new Error('this device has no GATT server');
     const generation = ++this.generation;
+    this.delivered.clear();
     const server = await gatt.connect();
     const available = new Map<Transport, BluetoothRemoteGATTService>();
     for (const [transport, uuid] of [['rtk-characteristic', RTK_SERVICE], ['lns', LNS_SERVICE], ['nus', NUS_SERVICE]] as const) {
@@ -387,7 +390,7 @@ export class RtkConnection {
   /** 'auto' mode: when no notification comes within the fallback time, read instead. */
   private async fallbackToPolling(generation: number, characteristic: BluetoothRemoteGATTCharacteristic): Promise<void> {
     await sleep(this.options.notifyFallback_ms ?? 3000);
-    if (generation !== this.generation || this.lastValueT !== null) return;
+    if (generation !== this.generation || this.delivered.has(characteristic.uuid)) return;
     this.update({ mode: 'poll' });
     await this.pollLoop(generation, characteristic, this.options.pollInterval_ms ?? 0);
   }
@@ -413,6 +416,7 @@ export class RtkConnection {
     const bytes = new Uint8Array(view.buffer.slice(view.byteOffset, view.byteOffset + view.byteLength));
     const t = this.now();
     this.lastValueT = t;
+    this.delivered.add(characteristic);
     const record: BleRecord = { type: 'ble', t, service, characteristic, data: bytesToBase64(bytes) };
     if (this.options.record) this.records.push(record);
     this.options.onRecord?.(record);
