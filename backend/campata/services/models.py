@@ -267,10 +267,11 @@ def _undo_import(platform: Platform, model: ModelRecord, created_object: bool) -
 
 
 def _requeue(platform: Platform, model: ModelRecord) -> ModelRecord:
-    job = platform.jobs.submit(IMPORT_JOB, model_id=model.id, payload={"reason": "retry"})
-    model = platform.index.update_model(model.id, status="queued", message=None, job_id=job.id)
+    # the model row first, then the job: a worker that claims the job at once sees the new state
+    model = platform.index.update_model(model.id, status="queued", message=None)
     _write_catalogue(platform, model)
-    return model
+    job = platform.jobs.submit(IMPORT_JOB, model_id=model.id, payload={"reason": "retry"})
+    return platform.index.update_model(model.id, job_id=job.id)
 
 
 def _safe_filename(filename: str) -> str:
@@ -294,22 +295,22 @@ def update_model(platform: Platform, model_id: str, *, name: str | None = None,
     changes: dict[str, Any] = {}
     if name is not None:
         changes["name"] = name.strip()
-    job = None
     if georeference is not None:
-        job = platform.jobs.submit(IMPORT_JOB, model_id=model.id, payload={"reason": "georeference"})
-        changes.update(explicit_georeference=georeference, status="queued", message=None, job_id=job.id)
+        changes.update(explicit_georeference=georeference, status="queued", message=None)
     if not changes:
         return model, None
+    # the model row and its catalogue entry first, then the job: a worker that claims the job at
+    # once must see the new georeference
     updated = platform.index.update_model(model.id, **changes)
     try:
         _write_catalogue(platform, updated)
     except BaseException:
-        restore = {k: getattr(model, k) for k in changes}
-        platform.index.update_model(model.id, **restore)
-        if job is not None:
-            platform.index.update_job(job.id, status="failed", message="cancelled: the catalogue could not be updated",
-                                      finished_at=utc_now())
+        platform.index.update_model(model.id, **{k: getattr(model, k) for k in changes})
         raise
+    job = None
+    if georeference is not None:
+        job = platform.jobs.submit(IMPORT_JOB, model_id=model.id, payload={"reason": "georeference"})
+        updated = platform.index.update_model(model.id, job_id=job.id)
     return updated, job
 
 
@@ -404,7 +405,8 @@ class ImportIfcJob:
         updated = dataclasses.replace(
             current, status=status, message=message, ifc_schema=conversion.schema,
             element_count=conversion.element_count, triple_count=conversion.triple_count,
-            georeference=georef, extent=extent, boxes_key=boxes_key, warnings=warnings, updated_at=utc_now(),
+            georeference=georef, extent=extent, boxes_key=boxes_key, warnings=warnings, job_id=job.id,
+            updated_at=utc_now(),
         )
         _write_catalogue(p, updated)
         p.index.put_model(updated)
