@@ -59,8 +59,10 @@ Progress = Callable[[str, float], None]
 
 _C = vocab.CAMPATA
 
-GEOMETRY_PROCESS_MIN_BYTES = 1_000_000
-"""Files this large get their bounding boxes from a child process (see geometry.BoxesJob)."""
+GEOMETRY_PROCESS_MIN_BYTES = 8_000_000
+"""Files this large get their bounding boxes from a child process (see geometry.BoxesJob): its
+start-up and second parse (about a second) pay off only when the meshing is long enough to
+overlap with the graph writing."""
 
 
 @dataclass
@@ -151,7 +153,7 @@ def convert(
 
     Bounding boxes are computed in a child process, overlapping with the graph writing, for files
     of GEOMETRY_PROCESS_MIN_BYTES or more (``geometry_process`` forces either way);
-    ``geometry_threads`` is the kernel's thread count (default: up to 2 cores).
+    ``geometry_threads`` is the kernel's thread count (default 1, see geometry._default_threads).
     """
     report = progress or _quiet
     out_dir = Path(out_dir)

@@ -24,7 +24,6 @@ plane taken to WGS-84 through the georeference: four corners, counter-clockwise,
 
 from __future__ import annotations
 
-import multiprocessing
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -110,7 +109,10 @@ def _iterate_boxes(
 
 
 def _default_threads() -> int:
-    return max(1, min(2, multiprocessing.cpu_count()))
+    # One kernel thread: on this kind of machine (2 cores) ifcopenshell 0.9's multi-threaded
+    # iterator took 2-4x longer than a single thread for the same boxes (Office_A: 1.9 s vs 0.5 s;
+    # 21,000-element viaduct: 4.6 s vs 2.1 s), the thread pool costing more than it shares.
+    return 1
 
 
 def _to_element_boxes(
