@@ -8,6 +8,7 @@ same session, byte for byte once written. Each part draws from its own child of
 from __future__ import annotations
 
 import datetime as dt
+import json
 import math
 import zlib
 from dataclasses import dataclass, field
@@ -62,8 +63,6 @@ class SimulatedSession:
     # --- records ---------------------------------------------------------------------------------
     def lines(self):
         """The session log as JSON Lines strings (meta first, then records in non-decreasing t)."""
-        import json
-
         yield json.dumps(self.meta, separators=(",", ":"))
         lat, lon, alt, q_truth = self.truth_geodetic()
         q_xr = quat_from_matrix(self.vio.r_viewerToXr)
