@@ -6,6 +6,7 @@
 
 import type { FixRecord } from '../../src/session/types.ts';
 import { RtkConnection, type RtkStatus } from '../../src/rtk/connection.ts';
+import { NtripRelayClient, type NtripRelayOptions, type RelayStatus } from '../../src/rtk/ntrip-client.ts';
 
 const params = new URLSearchParams(location.search);
 const fixes: FixRecord[] = [];
@@ -35,10 +36,31 @@ const rtk = new RtkConnection({
 
 declare global {
   interface Window {
-    campataRtk: { fixes: FixRecord[]; statuses: RtkStatus[]; connection: RtkConnection };
+    campataRtk: {
+      fixes: FixRecord[];
+      statuses: RtkStatus[];
+      connection: RtkConnection;
+      relayStatuses: RelayStatus[];
+      relay: NtripRelayClient | null;
+      /** Starts corrections from the relay into the receiver (NUS RX). */
+      startCorrections(options: Omit<NtripRelayOptions, 'onRtcm' | 'onStatus'>): NtripRelayClient;
+    };
   }
 }
-window.campataRtk = { fixes, statuses, connection: rtk };
+const relayStatuses: RelayStatus[] = [];
+window.campataRtk = {
+  fixes, statuses, connection: rtk, relayStatuses, relay: null,
+  startCorrections(options) {
+    const relay = new NtripRelayClient({
+      ...options,
+      onRtcm: (frame) => rtk.writeRtcm(frame),
+      onStatus: (status) => relayStatuses.push(status),
+    });
+    relay.start();
+    window.campataRtk.relay = relay;
+    return relay;
+  },
+};
 
 void RtkConnection.support().then((support) => {
   (document.querySelector('#support') as HTMLElement).textContent = support.ok ? 'Web Bluetooth available.' : support.reason;
