@@ -25,6 +25,11 @@ from campata.main import SERVICE_ROUTERS, create_app
 PUBLIC = {("GET", "/api/health")}
 """Routes that answer without a token (load balancers and container health checks)."""
 
+STRICTER = {("DELETE", "/api/images/{image_id}"): Role.MANAGER}
+"""Writes deliberately kept above the policy's inspector: deleting a photo removes inspection
+evidence from a scene, so the images service reserves it to managers (commit 10d7e76). Listed here
+so that the choice is visible and any other departure from the policy still fails."""
+
 
 def _routes() -> list[tuple[str, APIRoute]]:
     modules = ["campata.api.routes.health"] + [m for modules in SERVICE_ROUTERS.values() for m in modules]
@@ -50,7 +55,7 @@ def required_by_policy(method: str, path: str) -> Role | None:
         return Role.VIEWER
     if (method, path) in {("POST", "/api/scenes"), ("DELETE", "/api/scenes/{scene_id}")}:
         return Role.MANAGER
-    return Role.INSPECTOR  # model, image and finding writes
+    return STRICTER.get((method, path), Role.INSPECTOR)  # model, image and finding writes
 
 
 def required_by_code(dependant: Dependant) -> Role | None:
