@@ -222,3 +222,13 @@ def test_from_gives_the_default_graph_the_query_asks_for(embedded_graph: Embedde
     assert {r["o"] for r in embedded_graph.select(f"SELECT ?o FROM <{G2}> WHERE {{ ?s ?p ?o }}")} == {"two"}
     # With FROM NAMED only, the default graph is empty (SPARQL 1.1 Query §13.2).
     assert embedded_graph.select(f"SELECT ?o FROM NAMED <{G2}> WHERE {{ ?s ?p ?o }}") == []
+
+
+def test_a_query_that_cannot_be_evaluated_is_a_client_error(embedded_graph: EmbeddedGraphStore) -> None:
+    # pyoxigraph raises RuntimeError for an unknown extension function; `oxigraph serve` answers 500
+    # for the same query, which the remote store can only report as a server failure.
+    from campata.stores.graph.base import SparqlSyntaxError
+
+    embedded_graph.replace_graph(G, io.BytesIO(nt(2)), RdfFormat.NTRIPLES)
+    with pytest.raises(SparqlSyntaxError, match="cannot evaluate"):
+        embedded_graph.select("SELECT * WHERE { ?s ?p ?o FILTER(<http://example.org/unknownFunction>(?o)) }")

@@ -364,3 +364,21 @@ def test_a_store_closes_as_a_context_manager(graph_store: GraphStore) -> None:
     with graph_store as store:
         assert store is graph_store
         load(store, G1, SCENE_NT)
+
+
+def test_federated_queries_are_refused_before_any_request_leaves(loaded: GraphStore) -> None:
+    from campata.stores.graph.base import SparqlServiceNotAllowedError
+
+    for query in (
+        "SELECT * WHERE { SERVICE <http://169.254.169.254/latest/meta-data> { ?s ?p ?o } }",
+        "SELECT * WHERE { ?s ?p ?o OPTIONAL { service silent <http://127.0.0.1:9/sparql> { ?s ?q ?r } } }",
+    ):
+        with pytest.raises(SparqlServiceNotAllowedError):
+            loaded.query(query, ResultFormat.JSON)
+        with pytest.raises(SparqlSyntaxError):
+            loaded.select(query)
+    # The word itself elsewhere is fine.
+    assert loaded.select(f'SELECT ?service WHERE {{ <{EX}scene> <{EX}name> ?service FILTER(?service != "SERVICE") }}') == [
+        {"service": "Volto Santo"}
+    ]
+

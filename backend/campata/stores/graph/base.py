@@ -30,6 +30,11 @@ class SparqlUpdateNotAllowedError(SparqlSyntaxError):
     """A SPARQL Update was sent where only a query is accepted (maps to 400 at ``/sparql``)."""
 
 
+class SparqlServiceNotAllowedError(SparqlSyntaxError):
+    """A query asks for a federated ``SERVICE`` call, which the stores refuse (maps to 400): it would
+    make the platform send HTTP requests wherever the query says."""
+
+
 class RdfSyntaxError(ValueError):
     """The RDF given to :meth:`GraphStore.replace_graph` is not valid in its format (maps to 400)."""
 
@@ -217,6 +222,7 @@ _LEXICAL_SKIP = re.compile(
     re.DOTALL,
 )
 _BRACE_OR_FROM = re.compile(r"[{}]|(?<![?$:\w])FROM(?![\w:])", re.IGNORECASE)
+_SERVICE = re.compile(r"(?<![?$:\w])SERVICE(?![\w:])", re.IGNORECASE)
 
 
 def has_dataset_clause(text: str) -> bool:
@@ -241,3 +247,17 @@ def has_dataset_clause(text: str) -> bool:
         elif depth == 0:
             return True
     return False
+
+
+def refuse_service(text: str) -> None:
+    """Raise :class:`SparqlServiceNotAllowedError` when a query contains a ``SERVICE`` clause
+    (SPARQL 1.1 Federated Query), anywhere outside strings, IRIs and comments.
+
+    >>> refuse_service('SELECT ?service WHERE { ?s <http://example.org/SERVICE> "SERVICE" }')
+    >>> refuse_service("SELECT * WHERE { SERVICE <http://169.254.169.254/> { ?s ?p ?o } }")
+    Traceback (most recent call last):
+    ...
+    campata.stores.graph.base.SparqlServiceNotAllowedError: federated queries (SERVICE) are not allowed
+    """
+    if _SERVICE.search(_LEXICAL_SKIP.sub(" ", text)):
+        raise SparqlServiceNotAllowedError("federated queries (SERVICE) are not allowed")

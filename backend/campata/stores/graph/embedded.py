@@ -16,6 +16,8 @@ Guarantees
   back before the error is raised; a process that dies mid-way is rolled back from the journal when
   the store is next opened. While a replace runs, queries see that graph as absent (their dataset
   leaves it out), never half-loaded.
+* **No federation.** A query with ``SERVICE`` is refused (:class:`SparqlServiceNotAllowedError`):
+  pyoxigraph would otherwise fetch any URL the query names, from inside the platform.
 * **Query time limit.** pyoxigraph's Python API has no query timeout or cancellation (oxigraph issue
   #1926: only the Rust API and ``oxigraph serve --timeout-s`` have one). A query with ``timeout_s``
   runs in a worker thread (pyoxigraph releases the GIL while evaluating): the caller gets
@@ -55,6 +57,7 @@ from .base import (
     SparqlTimeoutError,
     has_dataset_clause,
     query_form,
+    refuse_service,
 )
 
 T = TypeVar("T")
@@ -138,6 +141,7 @@ class EmbeddedGraphStore(GraphStore):
     ) -> T:
         """Evaluate, collect and ``finish`` (serialise or convert) the answer, all in one thread:
         pyoxigraph answer objects must be used and dropped by the thread that made them."""
+        refuse_service(query)
         store = self._open_store()
         dataset = self._dataset(store, query)
 
@@ -148,6 +152,8 @@ class EmbeddedGraphStore(GraphStore):
                 )
             except SyntaxError as error:
                 raise SparqlSyntaxError(str(error)) from None
+            except RuntimeError as error:  # pyoxigraph: the query parses but cannot be evaluated
+                raise SparqlSyntaxError(f"cannot evaluate the query: {error}") from None
             except OSError as error:
                 raise GraphStoreError(f"the graph store failed: {error}") from None
             return finish(collected)

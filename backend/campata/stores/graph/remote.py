@@ -13,6 +13,8 @@ replaced with ``PUT ?graph=<iri>`` streaming the file and removed with ``DELETE 
 (Graph Store HTTP Protocol §5.3, §5.4). Answers are parsed by pyoxigraph as they stream in, cut at
 ``limit`` and re-serialised by the same code as the embedded store's, so both answer alike.
 
+A query with ``SERVICE`` is refused before it is sent, as by the embedded store.
+
 Errors: HTTP 400 is :class:`SparqlSyntaxError` (or :class:`RdfSyntaxError` for a graph upload);
 connection failures and 5xx are :class:`GraphStoreError`; a query past its time limit is
 :class:`SparqlTimeoutError`. The time limit is enforced here (the connection is dropped at the
@@ -47,6 +49,7 @@ from .base import (
     SparqlSyntaxError,
     SparqlTimeoutError,
     query_form,
+    refuse_service,
 )
 
 _SOLUTIONS_ACCEPT = "application/sparql-results+json, application/sparql-results+xml;q=0.8"
@@ -122,6 +125,7 @@ class RemoteGraphStore(GraphStore):
     def _collect(
         self, query: str, form: QueryForm, *, timeout_s: float | None, limit: int | None
     ) -> _answers.Collected:
+        refuse_service(query)
         seconds = self.timeout_s if timeout_s is None else timeout_s
         deadline = time.monotonic() + seconds
         accept = _GRAPH_ACCEPT if form.returns_graph else _SOLUTIONS_ACCEPT
