@@ -10,8 +10,9 @@ Calibration against the real phone VIO traces in the shared sample data
 - walking speed: the ARKit walk has a median horizontal speed of 0.49 m/s (p90 0.77 m/s), hence
   0.5 m/s with a 15 % slow variation (Gauss-Markov, 8 s);
 - hand motion: the 1-3 Hz band of the ARKit height has an SD of 6 mm (step bob of a hand-held
-  phone, much smaller than the head's), the 0.3-1 Hz band 46-85 mm; hence a 6 mm SD step bob at the
-  walking cadence and a smooth hand sway of 30 mm (horizontal) and 20 mm (vertical) SD;
+  phone, much smaller than the head's), the 0.3-1 Hz band 46-85 mm; hence a smooth hand sway of
+  30 mm (horizontal) and 20 mm (vertical) SD and a 4 mm SD step bob at the walking cadence, which
+  together give 5-8 mm SD in the 1-3 Hz band of the simulated height;
 - pitch: SD 9.7 deg in the ARKit walk, used for the pitch variation around a 5 deg downward mean
   (an inspector looks at the structure, not at the ground).
 """
@@ -34,7 +35,7 @@ SPEED_VARIATION = 0.15
 SPEED_TAU_S = 8.0
 ACCEL_LIMIT_MPS2 = 0.4
 EYE_HEIGHT_M = 1.45
-STEP_BOB_SD_M = 0.006
+STEP_BOB_SD_M = 0.004
 HAND_SWAY_H_SD_M = 0.030
 HAND_SWAY_V_SD_M = 0.020
 LOOK_YAW_SD_DEG = 20.0
