@@ -382,3 +382,19 @@ def test_federated_queries_are_refused_before_any_request_leaves(loaded: GraphSt
         {"service": "Volto Santo"}
     ]
 
+
+
+def test_updates_cannot_load_or_federate(loaded: GraphStore, tmp_path: Path) -> None:
+    from campata.stores.graph.base import SparqlServiceNotAllowedError
+
+    secret = tmp_path / "secret.nt"
+    secret.write_bytes(SCENE_NT)
+    for update in (
+        f"LOAD <{secret.as_uri()}> INTO GRAPH <{EX}stolen>",
+        f"load silent <http://127.0.0.1:9/data.nt>",
+        f"INSERT {{ GRAPH <{EX}x> {{ ?s ?p ?o }} }} WHERE {{ SERVICE <http://127.0.0.1:9/sparql> {{ ?s ?p ?o }} }}",
+    ):
+        with pytest.raises(SparqlServiceNotAllowedError):
+            loaded.update(update)
+    assert f"{EX}stolen" not in loaded.named_graphs()
+    assert loaded.triple_count() == 11

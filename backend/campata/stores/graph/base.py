@@ -31,8 +31,8 @@ class SparqlUpdateNotAllowedError(SparqlSyntaxError):
 
 
 class SparqlServiceNotAllowedError(SparqlSyntaxError):
-    """A query asks for a federated ``SERVICE`` call, which the stores refuse (maps to 400): it would
-    make the platform send HTTP requests wherever the query says."""
+    """A query asks for a federated ``SERVICE`` call, or an update for ``LOAD``, which the stores
+    refuse (maps to 400): either would make the platform fetch whatever URL the text names."""
 
 
 class RdfSyntaxError(ValueError):
@@ -223,6 +223,7 @@ _LEXICAL_SKIP = re.compile(
 )
 _BRACE_OR_FROM = re.compile(r"[{}]|(?<![?$:\w])FROM(?![\w:])", re.IGNORECASE)
 _SERVICE = re.compile(r"(?<![?$:\w])SERVICE(?![\w:])", re.IGNORECASE)
+_LOAD = re.compile(r"(?<![?$:\w])LOAD(?![\w:])", re.IGNORECASE)
 
 
 def has_dataset_clause(text: str) -> bool:
@@ -260,4 +261,21 @@ def refuse_service(text: str) -> None:
     campata.stores.graph.base.SparqlServiceNotAllowedError: federated queries (SERVICE) are not allowed
     """
     if _SERVICE.search(_LEXICAL_SKIP.sub(" ", text)):
+        raise SparqlServiceNotAllowedError("federated queries (SERVICE) are not allowed")
+
+
+def refuse_load(text: str) -> None:
+    """Raise :class:`SparqlServiceNotAllowedError` when an update contains ``LOAD`` (SPARQL 1.1
+    Update §3.1.4) or ``SERVICE``, outside strings, IRIs and comments.
+
+    >>> refuse_load('INSERT DATA { GRAPH <http://example.org/g> { <http://example.org/a> <http://example.org/p> "LOAD" } }')
+    >>> refuse_load("LOAD <file:///etc/passwd> INTO GRAPH <http://example.org/g>")
+    Traceback (most recent call last):
+    ...
+    campata.stores.graph.base.SparqlServiceNotAllowedError: LOAD is not allowed: graphs are loaded with replace_graph()
+    """
+    stripped = _LEXICAL_SKIP.sub(" ", text)
+    if _LOAD.search(stripped):
+        raise SparqlServiceNotAllowedError("LOAD is not allowed: graphs are loaded with replace_graph()")
+    if _SERVICE.search(stripped):
         raise SparqlServiceNotAllowedError("federated queries (SERVICE) are not allowed")

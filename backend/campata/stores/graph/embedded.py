@@ -16,8 +16,10 @@ Guarantees
   back before the error is raised; a process that dies mid-way is rolled back from the journal when
   the store is next opened. While a replace runs, queries see that graph as absent (their dataset
   leaves it out), never half-loaded.
-* **No federation.** A query with ``SERVICE`` is refused (:class:`SparqlServiceNotAllowedError`):
-  pyoxigraph would otherwise fetch any URL the query names, from inside the platform.
+* **No federation, no fetching.** A query with ``SERVICE`` and an update with ``LOAD`` are refused
+  (:class:`SparqlServiceNotAllowedError`): pyoxigraph would otherwise fetch any URL (or read any
+  ``file:`` path) the text names, from inside the platform. Graphs are loaded with
+  :meth:`EmbeddedGraphStore.replace_graph`.
 * **Query time limit.** pyoxigraph's Python API has no query timeout or cancellation (oxigraph issue
   #1926: only the Rust API and ``oxigraph serve --timeout-s`` have one). A query with ``timeout_s``
   runs in a worker thread (pyoxigraph releases the GIL while evaluating): the caller gets
@@ -57,6 +59,7 @@ from .base import (
     SparqlTimeoutError,
     has_dataset_clause,
     query_form,
+    refuse_load,
     refuse_service,
 )
 
@@ -202,6 +205,7 @@ class EmbeddedGraphStore(GraphStore):
     # ---- writes ---------------------------------------------------------------------------------
 
     def update(self, update: str) -> None:
+        refuse_load(update)
         with self._write_lock:
             try:
                 self._open_store().update(update)

@@ -49,6 +49,7 @@ from .base import (
     SparqlSyntaxError,
     SparqlTimeoutError,
     query_form,
+    refuse_load,
     refuse_service,
 )
 
@@ -62,7 +63,9 @@ _MAX_GET_URL_CHARS = 2000
 class RemoteGraphStore(GraphStore):
     """SPARQL 1.1 endpoints: ``query_url``, ``update_url``, ``store_url`` (Graph Store Protocol).
 
-    ``timeout_s`` bounds every request; a query's own ``timeout_s`` replaces it for that query.
+    ``timeout_s`` bounds each query (a query's own ``timeout_s`` replaces it); ``write_timeout_s``
+    bounds updates, graph uploads and drops, which take long on big graphs (a server answers a PUT
+    only once the graph is loaded) and must not be abandoned half-way by an impatient client.
     """
 
     def __init__(
@@ -72,12 +75,14 @@ class RemoteGraphStore(GraphStore):
         store_url: str,
         timeout_s: float = 30.0,
         *,
+        write_timeout_s: float = 3600.0,
         connect_timeout_s: float = 5.0,
     ) -> None:
         self.query_url = query_url
         self.update_url = update_url
         self.store_url = store_url
         self.timeout_s = timeout_s
+        self.write_timeout_s = write_timeout_s
         self._connect_timeout_s = connect_timeout_s
         self._client = httpx.Client(timeout=self._timeout(timeout_s), follow_redirects=False)
 
@@ -163,6 +168,7 @@ class RemoteGraphStore(GraphStore):
     # ---- writes ---------------------------------------------------------------------------------
 
     def update(self, update: str) -> None:
+        refuse_load(update)
         self._send(
             "POST",
             self.update_url,
@@ -218,9 +224,11 @@ class RemoteGraphStore(GraphStore):
         **request: object,
     ) -> None:
         try:
-            response = self._client.request(method, url, **request)  # type: ignore[arg-type]
+            response = self._client.request(
+                method, url, timeout=self._timeout(self.write_timeout_s), **request  # type: ignore[arg-type]
+            )
         except httpx.TimeoutException as error:
-            raise GraphStoreError(f"{action} at {url} timed out after {self.timeout_s:g} s") from error
+            raise GraphStoreError(f"{action} at {url} timed out after {self.write_timeout_s:g} s") from error
         except httpx.HTTPError as error:
             raise GraphStoreError(f"the SPARQL endpoint {url} is unreachable: {error}") from error
         if missing_ok and response.status_code == 404:
