@@ -305,11 +305,24 @@ def print_table(results: dict[str, Any]) -> None:
                 print(f"  viaduct {est:8s} pre-deck level cm {[_f(x) for x in v['pre_deck_level_cm_per_seed']]}; "
                       f"under-deck growth cm {[_f(x) for x in v['max_growth_cm_per_seed']]} vs VIO drift alone "
                       f"{[_f(x) for x in v['max_vio_drift_alone_cm_per_seed']]}; recovery s "
-                      f"{[_f(x) for x in v['recovery_s_per_seed']]} (vs receiver "
-                      f"{[_f(x) for x in v['recovery_vs_receiver_s_per_seed']]})")
+                      f"{[_f(x) for x in v['recovery_s_per_seed']]}"
+                      + ("" if est == FLOOR else f" (vs receiver {[_f(x) for x in v['recovery_vs_receiver_s_per_seed']]})"))
         for t in sc["targets"]:
             print(f"  [{t['result']:4s}] {t['target']}: {_f(t['measured'], 3)} (limit {_f(t['limit'], 3)})")
         print()
+
+
+def _json_clean(x):
+    """NaN/inf -> None, numpy scalars -> Python numbers (strict JSON)."""
+    if isinstance(x, dict):
+        return {k: _json_clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_json_clean(v) for v in x]
+    if isinstance(x, (np.floating, float)):
+        return float(x) if np.isfinite(x) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    return x
 
 
 # --- main ---------------------------------------------------------------------------------------------
@@ -417,7 +430,7 @@ def main(argv: list[str] | None = None) -> int:
           f"({len(names)} scenarios x {len(seeds)} seeds, {args.jobs} jobs)")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with open(args.out, "w", encoding="utf-8") as f:
-        json.dump(results, f, indent=1)
+        json.dump(_json_clean(results), f, indent=1, allow_nan=False)
     print(f"figures written to {os.path.relpath(args.out, Path.cwd())}")
     for e in errors:
         print(f"error: {e}", file=sys.stderr)

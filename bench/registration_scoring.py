@@ -11,7 +11,9 @@ WGS-84 through PROJ); rotations given "at the viewer" are turned into that frame
 Definitions (v is the viewer-space point (0, 0, -10 m), 10 m in front of the viewer):
 - *registered*: the estimate has a finite pose and a mode in :data:`REGISTERED_MODES`;
   frames with ``emulated_position`` (tracking lost) are left out of every error figure;
-- *time to first registration*: first registered frame time minus the time walking starts;
+- *time to first registration*: first registered frame time minus the time walking starts (the
+  session opens with a few seconds standing, so an estimator registering from the first fix, like
+  the floor, shows a negative figure);
 - *hologram error*: |(p_est + R_est v) - (p_true + R_true v)| (3D), and its horizontal part;
 - *heading error*: difference of the azimuths of the viewer's forward axis (-z) estimated and true;
 - *horizontal position error*: horizontal |p_est - p_true|;
