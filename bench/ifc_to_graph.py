@@ -10,9 +10,11 @@ quarter of its memory, i.e. <= 4.5 s and 350 MB on web-ifc-buildings/Office_A_20
 
 Each conversion runs in a fresh child process (``python -m bench.ifc_to_graph --child``), timed
 from the parent around the whole process (interpreter start included, as a command-line
-converter is timed) and inside around ``convert`` alone. Peak memory is the child's maximum
-resident set (``getrusage(RUSAGE_SELF).ru_maxrss``) plus that of the geometry worker it starts
-(``RUSAGE_CHILDREN``): the two overlap in time, so their sum bounds the real peak from above.
+converter is timed) and inside around ``convert`` alone. Peak memory is the largest resident
+memory of the child and its descendants together (the geometry worker of large files), sampled
+from /proc every 20 ms, and never less than the child's own exact high-water mark (VmHWM).
+(``getrusage().ru_maxrss`` would be wrong: Linux carries it across fork and exec, so a child
+would report at least the benchmark process's own size.)
 The machine's load average is printed with the figures: other work on the two cores slows every
 figure down.
 
@@ -26,7 +28,6 @@ import argparse
 import json
 import os
 import platform as host
-import resource
 import statistics
 import subprocess
 import sys
@@ -46,10 +47,65 @@ TARGETS = {
 }
 
 
+def _status_kb(pid: int | str, field: str) -> int:
+    try:
+        with open(f"/proc/{pid}/status") as fh:
+            for line in fh:
+                if line.startswith(field + ":"):
+                    return int(line.split()[1])
+    except OSError:
+        pass
+    return 0
+
+
+def _descendants(pid: int) -> list[int]:
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            with open(f"/proc/{p}/task/{p}/children") as fh:
+                kids = [int(k) for k in fh.read().split()]
+        except OSError:
+            kids = []
+        out.extend(kids)
+        todo.extend(kids)
+    return out
+
+
+class _TreeRssSampler:
+    """Samples the resident memory of this process and its descendants every 20 ms.
+
+    ``ru_maxrss`` is no use here: Linux carries a process's high-water mark across fork and exec,
+    so a child reports at least its parent's size. /proc VmRSS / VmHWM belong to the new address
+    space and are exact for it.
+    """
+
+    def __init__(self) -> None:
+        import threading
+
+        self.peak_kb = 0
+        self.peak_workers_kb = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        me = os.getpid()
+        while not self._stop.wait(0.02):
+            workers = sum(_status_kb(k, "VmRSS") for k in _descendants(me))
+            self.peak_workers_kb = max(self.peak_workers_kb, workers)
+            self.peak_kb = max(self.peak_kb, _status_kb(me, "VmRSS") + workers)
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join()
+
+
 def _child(path: str, out_dir: str) -> None:
     """Convert one file and print one JSON line of figures (runs in the child process)."""
     from campata.ifc2rdf import convert
 
+    sampler = _TreeRssSampler()
     stages: dict[str, float] = {}
     started = time.perf_counter()
 
@@ -58,8 +114,8 @@ def _child(path: str, out_dir: str) -> None:
 
     conv = convert(Path(path), model_id="bench", out_dir=Path(out_dir), progress=progress)
     seconds = time.perf_counter() - started
-    self_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    children_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    sampler.stop()
+    self_kb = _status_kb("self", "VmHWM")
     print(json.dumps({
         "convert_s": seconds,
         "elements": conv.element_count,
@@ -67,7 +123,8 @@ def _child(path: str, out_dir: str) -> None:
         "triples": conv.triple_count,
         "ntriples_mb": conv.ntriples_path.stat().st_size / 1e6,
         "rss_self_mb": self_kb / 1024,
-        "rss_geometry_worker_mb": children_kb / 1024,
+        "rss_geometry_worker_mb": sampler.peak_workers_kb / 1024,
+        "rss_tree_peak_mb": max(sampler.peak_kb, self_kb) / 1024,
         "stage_start_s": stages,
         "georeferenced": conv.georef is not None,
     }))
@@ -88,7 +145,7 @@ def _measure(path: Path, repeat: int) -> dict:
         line = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")][-1]
         run = json.loads(line)
         run["process_s"] = wall
-        run["peak_rss_mb"] = run["rss_self_mb"] + run["rss_geometry_worker_mb"]
+        run["peak_rss_mb"] = run["rss_tree_peak_mb"]
         runs.append(run)
     best = min(runs, key=lambda r: r["process_s"])
     med_s = statistics.median(r["process_s"] for r in runs)

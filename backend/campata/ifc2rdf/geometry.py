@@ -152,6 +152,20 @@ def element_boxes(
     return _to_element_boxes(elements, boxes)
 
 
+def _die_with_parent() -> None:
+    """In the child before exec: ask Linux to kill it when its parent dies (prctl
+    PR_SET_PDEATHSIG), so a conversion killed midway leaves no meshing process behind."""
+    try:
+        import ctypes
+        import signal
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        pr_set_pdeathsig = 1
+        libc.prctl(pr_set_pdeathsig, signal.SIGKILL, 0, 0, 0)
+    except (OSError, AttributeError):
+        pass
+
+
 class BoxesJob:
     """Bounding boxes computed in a child process while the caller writes the rest of the graph.
 
@@ -176,6 +190,7 @@ class BoxesJob:
             stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL,
             stderr=self._log,
+            preexec_fn=_die_with_parent,
         )
 
     def result(self, elements: list[ifcopenshell.entity_instance]) -> list[ElementBox]:
