@@ -166,3 +166,13 @@ def test_the_5_hz_receiver_gives_epochs_every_200_ms(session_log):
     steps = np.diff(t_ep)
     assert np.median(steps) == pytest.approx(0.2, abs=1e-6)
     assert len(t_ep) > 0.99 * 5 * 358
+
+
+def test_single_rtk_fixes_reproduce_the_receiver_floor_stated_in_the_issue(long_fixed):
+    """hAcc 14-25 mm as 1-sigma radial and vAcc 1.4-2x: about 7.5 cm p95 3D and 4 cm horizontal
+    per fix (the issue's own estimate of the floor, before any averaging)."""
+    e = long_fixed.err_enu_m
+    p95_3d = np.percentile(np.linalg.norm(e, axis=1), 95)
+    p95_h = np.percentile(np.hypot(e[:, 0], e[:, 1]), 95)
+    assert 0.06 <= p95_3d <= 0.085
+    assert 0.03 <= p95_h <= 0.045
