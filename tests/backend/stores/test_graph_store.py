@@ -358,6 +358,8 @@ def test_limits_must_be_meaningful_numbers(hundreds: GraphStore) -> None:
     for bad in ({"limit": -1}, {"timeout_s": 0}, {"timeout_s": -2.0}, {"timeout_s": float("nan")}):
         with pytest.raises(ValueError):
             hundreds.query("SELECT * WHERE { ?s ?p ?o }", ResultFormat.JSON, **bad)  # type: ignore[arg-type]
+    with pytest.raises(ValueError):
+        hundreds.select("SELECT * WHERE { ?s ?p ?o }", timeout_s=0)
 
 
 def test_a_store_closes_as_a_context_manager(graph_store: GraphStore) -> None:

@@ -103,7 +103,6 @@ class EmbeddedGraphStore(GraphStore):
     ) -> SerializedResult:
         form = query_form(query)
         _answers.check_format(form, result_format)
-        _answers.check_limits(timeout_s, limit)
         return self._evaluate(
             query, lambda c: _answers.serialize(c, form, result_format), timeout_s=timeout_s, limit=limit
         )
@@ -145,6 +144,7 @@ class EmbeddedGraphStore(GraphStore):
         """Evaluate, collect and ``finish`` (serialise or convert) the answer, all in one thread:
         pyoxigraph answer objects must be used and dropped by the thread that made them."""
         refuse_service(query)
+        _answers.check_limits(timeout_s, limit)
         store = self._open_store()
         dataset = self._dataset(store, query)
 

@@ -101,7 +101,6 @@ class RemoteGraphStore(GraphStore):
     ) -> SerializedResult:
         form = query_form(query)
         _answers.check_format(form, result_format)
-        _answers.check_limits(timeout_s, limit)
         collected = self._collect(query, form, timeout_s=timeout_s, limit=limit)
         return _answers.serialize(collected, form, result_format)
 
@@ -131,6 +130,7 @@ class RemoteGraphStore(GraphStore):
         self, query: str, form: QueryForm, *, timeout_s: float | None, limit: int | None
     ) -> _answers.Collected:
         refuse_service(query)
+        _answers.check_limits(timeout_s, limit)
         seconds = self.timeout_s if timeout_s is None else timeout_s
         deadline = time.monotonic() + seconds
         accept = _GRAPH_ACCEPT if form.returns_graph else _SOLUTIONS_ACCEPT
