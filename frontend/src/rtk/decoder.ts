@@ -69,6 +69,8 @@ export function transportOf(service: string, characteristic: string): Transport 
 }
 
 export class BleFixDecoder {
+  /** Routing of each service/characteristic pair seen, with the normalised UUIDs. */
+  private readonly routes = new Map<string, { transport: Transport | null; service: string; characteristic: string }>();
   private readonly nus = new Map<string, NusDecoder>();
   private readonly lns = new Map<string, LnsDecoder>();
   private readonly rtk = new Map<string, RtkCharacteristicDecoder>();
@@ -88,13 +90,18 @@ export class BleFixDecoder {
 
   /** As `push`, for a value already in bytes (the live connection). */
   pushBytes(service: string, characteristic: string, bytes: Uint8Array, t: number): FixRecord[] {
-    const transport = transportOf(service, characteristic);
+    const key = `${service}|${characteristic}`;
+    let route = this.routes.get(key);
+    if (!route) {
+      route = { transport: transportOf(service, characteristic), service: normalizeUuid(service), characteristic: normalizeUuid(characteristic) };
+      this.routes.set(key, route);
+    }
+    const { transport, service: s, characteristic: c } = route;
     if (transport === null) {
       this.stats.values.unrouted++;
       return [];
     }
     this.stats.values[transport]++;
-    const s = normalizeUuid(service), c = normalizeUuid(characteristic);
     switch (transport) {
       case 'nus': {
         const fixes = this.nusFor(s, c).push(bytes, t);

@@ -152,3 +152,24 @@ describe('NMEA bad input', () => {
     expect(rejections).toMatchObject([{ reason: 'no-fix' }]);
   });
 });
+
+describe('NMEA on a 29-minute ZED-F9K RTK drive and its NovAtel SPAN reference', () => {
+  it('gives the RTK fixed/float/DGPS epochs pynmeagps reads, despite the corrupted sentences', () => {
+    const log = 'google-gps-measurement-tools/NmeaUtils/MTV.Local1.ublox-F9K.20200206-181434.nmea';
+    const reference = referenceDecode(log);
+    const { fixes, decoder } = decodeAll(gnssLog(log));
+    const quality: Record<number, string> = { 1: 'single', 2: 'dgps', 4: 'fixed', 5: 'float' };
+    const count = (values: string[]) => values.reduce<Record<string, number>>((acc, v) => ({ ...acc, [v]: (acc[v] ?? 0) + 1 }), {});
+    expect(count(fixes.map((f) => f.fix))).toEqual(count(reference.gga.filter((g) => g.quality > 0).map((g) => quality[g.quality] as string)));
+    expect(decoder.stream.counters.nmea).toBe(reference.counts.nmea);
+    expect(fixes.filter((f) => f.fix === 'fixed').length).toBeGreaterThan(900);
+  }, 60_000);
+
+  it('keeps every GGA of the SPAN file whose RMC sentences all fail their checksum', () => {
+    const log = 'google-gps-measurement-tools/NmeaUtils/MTV.Local1.SPAN.20200206-181434.gga';
+    const reference = referenceDecode(log);
+    const { fixes, decoder } = decodeAll(gnssLog(log));
+    expect(fixes).toHaveLength(reference.gga.length);
+    expect(decoder.stream.counters.skips['nmea-bad-checksum']).toBeGreaterThan(1000);
+  }, 60_000);
+});
