@@ -28,7 +28,7 @@ export interface CampataOptions {
   maxHacc_m: number;
   /** vAcc assumed when a fix gives none: this times hAcc. Default 1.7. */
   vaccOverHacc: number;
-  /** Latency before it is estimated, seconds. Default 0.18 (the paper's measurement). */
+  /** Latency before it is estimated, seconds. Default 0.18.18 (the paper's measurement). */
   initialLatency_s: number;
   /** Latency search range upper bound, seconds (lower bound 0). Default 1. */
   maxLatency_s: number;
@@ -36,7 +36,7 @@ export interface CampataOptions {
   latencyStep_s: number;
   /** Re-estimate the latency every this many accepted fixes. Default 5. */
   latencyEvery: number;
-  /** Window bound by distance walked since a fix, metres. Default 60. */
+  /** Window bound by distance walked since a fix, metres. Default 100. */
   windowDistance_m: number;
   /** Window bound by count. Default 300. */
   windowMaxFixes: number;
@@ -46,7 +46,7 @@ export interface CampataOptions {
   driftFraction: number;
   /** Vertical VIO drift prior, fraction of distance walked. Default 0.003. */
   driftVerticalFraction: number;
-  /** Distance over which the drift direction wanders by one radian squared, metres. Default 200. */
+  /** Distance over which the drift direction wanders by one radian squared, metres. Default 500. */
   driftDirectionLength_m: number;
   /** VIO yaw random walk, degrees per sqrt(metre walked). Default 0.05. */
   yawRandomWalk_deg_per_sqrt_m: number;
@@ -64,7 +64,7 @@ export interface CampataOptions {
   reanchorPersist_s: number;
   /** No usable fix for this long: VIO-only mode, seconds. Default 2.5. */
   outageTimeout_s: number;
-  /** Heading sigma at which the first registration is declared, degrees. Default 0.6. */
+  /** Heading sigma at which the first registration is declared, degrees. Default 0.7. */
   registerHeadingSigma_deg: number;
   /** Horizontal spread of the window needed to register, metres. Default 2.5. */
   minBaseline_m: number;
@@ -99,12 +99,12 @@ export const CAMPATA_DEFAULTS: Readonly<CampataOptions> = Object.freeze({
   maxLatency_s: 1,
   latencyStep_s: 0.02,
   latencyEvery: 5,
-  windowDistance_m: 60,
+  windowDistance_m: 100,
   windowMaxFixes: 300,
   windowMaxAge_s: 600,
   driftFraction: 0.008,
   driftVerticalFraction: 0.003,
-  driftDirectionLength_m: 200,
+  driftDirectionLength_m: 500,
   yawRandomWalk_deg_per_sqrt_m: 0.05,
   gnssCorrelation_s: 20,
   outlierGate: 5,
@@ -113,7 +113,7 @@ export const CAMPATA_DEFAULTS: Readonly<CampataOptions> = Object.freeze({
   reanchorFixes: 4,
   reanchorPersist_s: 30,
   outageTimeout_s: 2.5,
-  registerHeadingSigma_deg: 0.6,
+  registerHeadingSigma_deg: 0.7,
   minBaseline_m: 2.5,
   minFixes: 5,
   greenHeadingSigma_deg: 0.3,
@@ -186,7 +186,8 @@ export class CampataRegistration implements RegistrationEstimator {
   private lastXrT = -Infinity;
   private lastFixT = -Infinity;
   private latency_s: number;
-  private minClockOffset_s = Infinity;
+  private clockOffset_s = Infinity;
+  private readonly clockOffsets: number[] = [];
   private acceptedSinceLatency = 0;
   private solution: DriftAlignment | null = null;
   private target: Target | null = null;
@@ -336,8 +337,11 @@ export class CampataRegistration implements RegistrationEstimator {
       const ms = Date.parse(r.gnss_time);
       if (Number.isFinite(ms)) {
         gnss_s = ms / 1000;
-        const off = r.t - gnss_s;
-        if (off < this.minClockOffset_s) this.minClockOffset_s = off;
+        // Arrival minus GNSS epoch = clock offset + latency + jitter: its running median removes the
+        // jitter (each fix is then matched at its own epoch, on the device clock, plus the mean latency).
+        this.clockOffsets.push(r.t - gnss_s);
+        if (this.clockOffsets.length > 61) this.clockOffsets.shift();
+        this.clockOffset_s = median(this.clockOffsets);
       }
     }
     if (!this.frame) this.frame = new EnuFrame(r.lat, r.lon, hEll);
@@ -389,7 +393,7 @@ export class CampataRegistration implements RegistrationEstimator {
 
   /** Fill f.a / f.s from the track at the fix epoch for the current latency. */
   private vioAt(f: WindowFix): boolean {
-    const tBase = Number.isFinite(f.gnss_s) && Number.isFinite(this.minClockOffset_s) ? Math.min(f.tArrival, f.gnss_s + this.minClockOffset_s) : f.tArrival;
+    const tBase = Number.isFinite(f.gnss_s) && Number.isFinite(this.clockOffset_s) ? f.gnss_s + this.clockOffset_s : f.tArrival;
     const s = this.s4;
     if (!this.track.at(tBase - this.latency_s, s)) {
       f.a[0] = f.a[1] = f.a[2] = Number.NaN;
@@ -512,7 +516,9 @@ export class CampataRegistration implements RegistrationEstimator {
     for (const f of this.window) {
       if (f.state !== 'accepted' || !Number.isFinite(f.a[0]!)) continue;
       const varH = this.varianceH(f, last);
-      const varV = f.vacc * f.vacc + 2 * (varH - (f.hacc * f.hacc) / 2);
+      // Vertical: the fix's vAcc, the wander of the vertical drift rate, and the bridges.
+      const dsv = Math.abs(last.s - f.s);
+      const varV = f.vacc * f.vacc + (this.options.driftVerticalFraction ** 2 * dsv * dsv * dsv) / (3 * this.options.driftDirectionLength_m) + f.bridgeVar;
       inp.ax[n] = f.a[0]!;
       inp.ay[n] = f.a[1]!;
       inp.az[n] = f.a[2]!;
