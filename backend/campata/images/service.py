@@ -11,7 +11,7 @@ Ingest order, and what a failure at each step leaves behind (nothing):
 3. read the metadata and the pose; choose the scene (given, or the scene of the nearest model
    within S_max = 200 m); compute the placement and the element links for every georeferenced model
    of that scene within S_max;
-4. write the three lake objects (content-addressed keys), then the graph (one INSERT DATA), then the
+4. write the three lake objects (content-addressed keys, in parallel), then the graph (one INSERT DATA), then the
    index rows (one transaction). A failure removes what the earlier steps wrote (lake objects that
    cannot be removed because the lake is down are remembered and removed by a later ingest) and the
    error goes up: store failures become a retryable 503.
@@ -23,6 +23,7 @@ import hashlib
 import logging
 import math
 import threading
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, fields
 from datetime import UTC, datetime
 from typing import TYPE_CHECKING
@@ -68,6 +69,9 @@ def lake_keys(sha256: str) -> dict[str, str]:
     base = f"images/{sha256[:2]}/{sha256}"
     return {"original": f"{base}/original.jpg", "web": f"{base}/web.jpg", "thumbnail": f"{base}/thumb.jpg"}
 
+
+_LAKE_POOL = ThreadPoolExecutor(max_workers=6, thread_name_prefix="image-lake")
+"""Writes the objects of an ingest in parallel (shared by all ingests of the process)."""
 
 _stores: dict[int, ImageStore] = {}
 _stores_lock = threading.Lock()
@@ -262,16 +266,18 @@ def ingest_image(
             stored = store.get(sha256)
             assert stored is not None
             return IngestOutcome(stored, False)
-        written: list[str] = []
-        triples: list[str] | None = None
+        written = [record.web_key, record.thumb_key, record.original_key]
         try:
-            for key, body in (
-                (record.web_key, renditions.web_jpeg),
-                (record.thumb_key, renditions.thumb_jpeg),
-                (record.original_key, data),
-            ):
-                written.append(key)
-                platform.lake.put_bytes(key, body, "image/jpeg")
+            # The three objects are written side by side: each put mostly waits on fsync or the
+            # network. On any error every key is removed again, written or not.
+            puts = [
+                _LAKE_POOL.submit(platform.lake.put_bytes, key, body, "image/jpeg")
+                for key, body in zip(written, (renditions.web_jpeg, renditions.thumb_jpeg, data), strict=True)
+            ]
+            errors = [f.exception() for f in puts]
+            first_error = next((e for e in errors if e is not None), None)
+            if first_error is not None:
+                raise first_error
             urls = {"original": platform.lake.url(record.original_key), "web": platform.lake.url(record.web_key),
                     "thumbnail": platform.lake.url(record.thumb_key)}
             author_iri = vocab.user_iri(author) if author else None

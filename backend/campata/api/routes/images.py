@@ -134,16 +134,18 @@ async def create_image(request: Request, response: Response, platform: PlatformD
     except InvalidUploadError:
         return _rejected(ImageRejectedError(
             "send the photo as multipart/form-data with the JPEG in a part named 'file'"))
-    try:
-        data = received.path.read_bytes()
-    finally:
-        received.discard()
     scene_id = (received.fields.get("scene_id") or "").strip() or None
+
+    def ingest() -> image_service.IngestOutcome:
+        try:
+            data = received.path.read_bytes()
+        finally:
+            received.discard()
+        return image_service.ingest_image(platform, data, filename=received.filename or "photo.jpg",
+                                          scene_id=scene_id, author=user.name)
+
     try:
-        outcome = await run_in_threadpool(
-            image_service.ingest_image, platform, data, filename=received.filename or "photo.jpg",
-            scene_id=scene_id, author=user.name,
-        )
+        outcome = await run_in_threadpool(ingest)
     except ImageRejectedError as exc:
         return _rejected(exc)
     except ClaimTimeoutError as exc:
