@@ -14,6 +14,7 @@ from typing import Literal
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 DEFAULT_SECRET = "campata-local-only-secret"
+MIN_SECRET_LENGTH = 32
 
 
 class Settings(BaseSettings):
@@ -94,13 +95,19 @@ def check_secrets(settings: Settings) -> None:
     >>> check_secrets(Settings(mode="production"))
     Traceback (most recent call last):
     ...
-    campata.config.InsecureSettingsError: production mode needs CAMPATA_SECRET_KEY set to a non-default value
+    campata.config.InsecureSettingsError: production mode needs CAMPATA_SECRET_KEY set to a non-default value of at least 32 characters
+    >>> check_secrets(Settings(mode="production", secret_key=""))
+    Traceback (most recent call last):
+    ...
+    campata.config.InsecureSettingsError: production mode needs CAMPATA_SECRET_KEY set to a non-default value of at least 32 characters
     """
     if settings.mode == "local":
         return
-    if settings.secret_key == DEFAULT_SECRET:
-        raise InsecureSettingsError("production mode needs CAMPATA_SECRET_KEY set to a non-default value")
-    if settings.lake == "s3" and settings.s3_secret_key == DEFAULT_SECRET:
+    if settings.secret_key in ("", DEFAULT_SECRET) or len(settings.secret_key) < MIN_SECRET_LENGTH:
+        raise InsecureSettingsError(
+            f"production mode needs CAMPATA_SECRET_KEY set to a non-default value of at least {MIN_SECRET_LENGTH} characters"
+        )
+    if settings.lake == "s3" and settings.s3_secret_key in ("", DEFAULT_SECRET):
         raise InsecureSettingsError("production mode needs CAMPATA_S3_SECRET_KEY set to a non-default value")
 
 
