@@ -176,3 +176,19 @@ def test_single_rtk_fixes_reproduce_the_receiver_floor_stated_in_the_issue(long_
     p95_h = np.percentile(np.hypot(e[:, 0], e[:, 1]), 95)
     assert 0.06 <= p95_3d <= 0.085
     assert 0.03 <= p95_h <= 0.045
+
+
+def test_a_viaduct_session_with_4289_samples_under_the_deck_reproduces_table_3():
+    """The paper's sample count: 4,289 under-deck epochs at 1 Hz (the session is otherwise the
+    usual viaduct walk). With a 15 s correlation, N_eff = N (1 - phi) / (1 + phi), phi = e^(-1/15),
+    about 143: the mean must lie within 2.5 standard errors of 2.780 m."""
+    s = simulate("viaduct", 1, duration_s=120 + 4289 + 150)
+    g = s.gnss
+    d0, d1 = s.deck
+    h = g.hacc_m[(g.t_epoch >= d0) & (g.t_epoch < d1)]
+    assert len(h) == 4289
+    phi = math.exp(-1 / gnss.DECK_HACC_TAU_S)
+    n_eff = len(h) * (1 - phi) / (1 + phi)
+    assert abs(h.mean() - 2.780) <= 2.5 * 2.057 / math.sqrt(n_eff)
+    assert h.std() == pytest.approx(2.057, rel=0.2)
+    assert h.min() >= 0.30 and 7.0 < h.max() <= 8.154
