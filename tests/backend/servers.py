@@ -15,7 +15,7 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import NamedTuple
 
@@ -78,17 +78,18 @@ def oxigraph_server(tmp_dir: Path) -> Iterator[OxigraphEndpoint]:
     """``oxigraph serve`` on disk under ``tmp_dir``, union default graph, on a free port."""
     binary = oxigraph_binary()
     tmp_dir = Path(tmp_dir)
-    port = free_port()
-    base = f"http://127.0.0.1:{port}"
-    command = [
-        str(binary), "serve",
-        "--location", str(tmp_dir / "oxigraph-data"),
-        "--bind", f"127.0.0.1:{port}",
-        "--union-default-graph",
-        "--timeout-s", str(ORACLE_QUERY_TIMEOUT_S),
-    ]
-    with _running(command, tmp_dir / "oxigraph.log", env=None) as process:
-        _wait_ready(process, f"{base}/query?query=ASK%7B%7D", tmp_dir / "oxigraph.log")
+
+    def command(port: int) -> list[str]:
+        return [
+            str(binary), "serve",
+            "--location", str(tmp_dir / "oxigraph-data"),
+            "--bind", f"127.0.0.1:{port}",
+            "--union-default-graph",
+            "--timeout-s", str(ORACLE_QUERY_TIMEOUT_S),
+        ]
+
+    with _serving(command, "/query?query=ASK%7B%7D", tmp_dir / "oxigraph.log", env=None) as port:
+        base = f"http://127.0.0.1:{port}"
         yield OxigraphEndpoint(f"{base}/query", f"{base}/update", f"{base}/store")
 
 
@@ -97,7 +98,6 @@ def minio_server(tmp_dir: Path) -> Iterator[MinioEndpoint]:
     """A MinIO server storing under ``tmp_dir`` with fresh random root credentials, on free ports."""
     binary = minio_binary()
     tmp_dir = Path(tmp_dir)
-    port, console_port = free_port(), free_port()
     access_key = "campata-" + secrets.token_hex(6)
     secret_key = secrets.token_urlsafe(24)
     env = {
@@ -105,34 +105,59 @@ def minio_server(tmp_dir: Path) -> Iterator[MinioEndpoint]:
         "MINIO_ROOT_USER": access_key,
         "MINIO_ROOT_PASSWORD": secret_key,
         "MINIO_BROWSER": "off",
-        "MINIO_UPDATE": "off",
-        "HOME": str(tmp_dir),
+        "HOME": str(tmp_dir),  # MinIO keeps its client config under $HOME/.minio
     }
-    command = [
-        str(binary), "server", str(tmp_dir / "minio-data"),
-        "--address", f"127.0.0.1:{port}",
-        "--console-address", f"127.0.0.1:{console_port}",
-        "--quiet",
-    ]
-    with _running(command, tmp_dir / "minio.log", env=env) as process:
-        _wait_ready(process, f"http://127.0.0.1:{port}/minio/health/ready", tmp_dir / "minio.log")
+
+    def command(port: int) -> list[str]:
+        return [
+            str(binary), "server", str(tmp_dir / "minio-data"),
+            "--address", f"127.0.0.1:{port}",
+            "--console-address", f"127.0.0.1:{free_port()}",
+            "--quiet",
+        ]
+
+    with _serving(command, "/minio/health/ready", tmp_dir / "minio.log", env=env) as port:
         yield MinioEndpoint(f"127.0.0.1:{port}", access_key, secret_key)
 
 
+START_ATTEMPTS = 3
+"""A free port can be taken by another process between choosing it and the server binding it."""
+
+
 @contextlib.contextmanager
-def _running(command: list[str], log_path: Path, env: dict[str, str] | None) -> Iterator[subprocess.Popen]:
+def _serving(
+    command: Callable[[int], list[str]], ready_path: str, log_path: Path, env: dict[str, str] | None
+) -> Iterator[int]:
+    """Start ``command(port)`` until it is ready on a free port; yield the port; always stop it."""
     log_path.parent.mkdir(parents=True, exist_ok=True)
-    with open(log_path, "wb") as log:
-        process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env)
-        try:
-            yield process
-        finally:
-            process.terminate()
+    for attempt in range(1, START_ATTEMPTS + 1):
+        port = free_port()
+        with open(log_path, "wb") as log:
+            process = subprocess.Popen(
+                command(port), stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env
+            )
             try:
-                process.wait(timeout=STOP_TIMEOUT_S)
-            except subprocess.TimeoutExpired:
-                process.kill()
-                process.wait()
+                try:
+                    _wait_ready(process, f"http://127.0.0.1:{port}{ready_path}", log_path)
+                except ServerStartError:
+                    if attempt < START_ATTEMPTS and process.poll() is not None:
+                        continue  # exited at start, most likely on a port taken meanwhile: try another
+                    raise
+                yield port
+                return
+            finally:
+                _stop(process)
+
+
+def _stop(process: subprocess.Popen) -> None:
+    if process.poll() is not None:
+        return
+    process.terminate()
+    try:
+        process.wait(timeout=STOP_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
 
 
 def _wait_ready(process: subprocess.Popen, url: str, log_path: Path) -> None:
