@@ -182,12 +182,16 @@ class RemoteGraphStore(GraphStore):
         _iri(graph_iri)
         media_type = RdfFormat(rdf_format).value
         with contextlib.ExitStack() as stack:
-            stream = stack.enter_context(open(data, "rb")) if isinstance(data, (str, os.PathLike)) else data
+            if isinstance(data, (str, os.PathLike)):
+                # A file goes with its Content-Length (httpx reads the size), streamed from disk.
+                body: object = stack.enter_context(open(data, "rb"))
+            else:
+                body = _chunks(data)  # unknown length: chunked transfer encoding
             self._send(
                 "PUT",
                 self.store_url,
                 params={"graph": graph_iri},
-                content=_chunks(stream),
+                content=body,
                 headers={"Content-Type": media_type},
                 syntax_error=RdfSyntaxError,
                 action=f"replacing graph <{graph_iri}>",
