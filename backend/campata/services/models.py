@@ -59,6 +59,10 @@ IMPORT_JOB = "import-ifc"
 BUSY_STATUSES = ("queued", "parsing")
 IFC_MEDIA_TYPE = "application/x-step"
 
+_source_lock = threading.Lock()
+"""Serialises "is the shared IFC file still referenced? then delete it" against "is it stored
+already? then skip the upload" within this process."""
+
 
 def source_key_for(sha256: str) -> str:
     """Lake key of an IFC file, content-addressed.
@@ -232,10 +236,11 @@ def import_file(
             return existing, False
         created_object = False
         try:
-            if platform.lake.stat(model.source_key) is None:
-                with open(received.path, "rb") as f:
-                    platform.lake.put(model.source_key, f, IFC_MEDIA_TYPE)
-                created_object = True
+            with _source_lock:  # against a deletion dropping the shared file meanwhile
+                if platform.lake.stat(model.source_key) is None:
+                    with open(received.path, "rb") as f:
+                        platform.lake.put(model.source_key, f, IFC_MEDIA_TYPE)
+                    created_object = True
             _write_catalogue(platform, model)
             job = platform.jobs.submit(IMPORT_JOB, model_id=model.id, payload={"reason": "upload"})
             model = platform.index.update_model(model.id, job_id=job.id)
@@ -251,8 +256,9 @@ def _undo_import(platform: Platform, model: ModelRecord, created_object: bool) -
     """Compensate a half-done import (best effort; every step is idempotent)."""
 
     def drop_stored_file() -> None:
-        if created_object and platform.index.source_key_references(model.source_key) == 0:
-            platform.lake.delete(model.source_key)
+        with _source_lock:
+            if created_object and platform.index.source_key_references(model.source_key) == 0:
+                platform.lake.delete(model.source_key)
 
     steps = (
         lambda: catalogue.remove_model(platform.graph, model.scene_id, model.id),
@@ -467,7 +473,6 @@ def register_jobs(platform: Platform) -> None:
 
 # ---- deleting ---------------------------------------------------------------------------------
 
-_delete_lock = threading.Lock()
 
 
 def delete_model(platform: Platform, model_id: str) -> None:
@@ -512,7 +517,7 @@ def delete_model(platform: Platform, model_id: str) -> None:
 def _finish_deletion(p: Platform, model: ModelRecord) -> None:
     p.graph.drop_graph(vocab.model_iri(model.id))
     p.lake.delete_prefix(model_prefix(model.id))
-    with _delete_lock:
+    with _source_lock:
         if p.index.source_key_references(model.source_key, excluding=model.id) == 0:
             p.lake.delete(model.source_key)
         p.index.delete_model(model.id)

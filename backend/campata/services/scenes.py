@@ -63,11 +63,15 @@ def list_scenes(platform: Platform) -> list[SceneRecord]:
 
 
 def delete_scene(platform: Platform, scene_id: str) -> None:
-    """Delete a scene with its models. Each model goes all-or-nothing
-    (:func:`campata.services.models.delete_model`); the scene graph and row go last, so a failure
-    part-way leaves the scene with the models not yet deleted, and repeating the call finishes."""
+    """Delete a scene with its models and photos. Each model goes all-or-nothing
+    (:func:`campata.services.models.delete_model`), then the photos
+    (:func:`campata.images.service.delete_scene_images`); the scene graph and row go last, so a
+    failure part-way leaves the scene with what is not yet deleted, and repeating the call finishes."""
+    from campata.images.service import delete_scene_images
+
     get_scene(platform, scene_id)
     for model in platform.index.list_models(scene_id, include_hidden=True):
         model_service.delete_model(platform, model.id)
+    delete_scene_images(platform, scene_id)
     catalogue.drop_scene(platform.graph, scene_id)
     platform.index.delete_scene(scene_id)
