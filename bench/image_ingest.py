@@ -53,6 +53,12 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def _cpu_s(pid: int) -> float:
+    """User + system CPU seconds of a process (proc(5): fields 14 and 15 of /proc/PID/stat)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def _source_image() -> tuple[Image.Image, str]:
     shared = Path(os.environ.get("CAMPATA_SHARED_DATA", ROOT.parent / "shared" / "data"))
     path = shared / SAMPLE
@@ -177,10 +183,12 @@ def main() -> None:
                     if answer.status_code == 201:
                         links.append(len(answer.json()["depicts"]))
 
+                cpu0 = _cpu_s(server.pid)
                 started = time.perf_counter()
                 with ThreadPoolExecutor(args.concurrency) as pool:
                     list(pool.map(send, photos[1:]))
                 wall = time.perf_counter() - started
+                server_cpu_s = _cpu_s(server.pid) - cpu0
         finally:
             server.terminate()
             try:
@@ -202,6 +210,8 @@ def main() -> None:
         "latency_p50_ms": 1000 * percentile(latencies, 0.5),
         "latency_p95_ms": 1000 * percentile(latencies, 0.95),
         "latency_max_ms": 1000 * max(latencies),
+        "server_cpu_ms_per_photo": 1000 * server_cpu_s / n,
+        "cpu_bound_ceiling_photos_per_s_2_cores": 2 * n / server_cpu_s,
         "elements_linked_per_photo_mean": statistics.fmean(links) if links else 0.0,
         "target_photos_per_s": TARGET_PHOTOS_PER_S,
         "meets_target": n / wall >= TARGET_PHOTOS_PER_S,
@@ -215,6 +225,8 @@ def main() -> None:
           f"   p95 {result['latency_p95_ms']:.0f} ms   max {result['latency_max_ms']:.0f} ms"
           f"   (target >= {TARGET_PHOTOS_PER_S:g}/s: {'met' if result['meets_target'] else 'NOT met'})")
     print(f"  created {ok}/{n}; elements linked per photo: {result['elements_linked_per_photo_mean']:.1f}")
+    print(f"  server CPU {result['server_cpu_ms_per_photo']:.0f} ms per photo: on two otherwise idle cores at most"
+          f" {result['cpu_bound_ceiling_photos_per_s_2_cores']:.0f} photos/s (a bound derived from CPU time)")
     print(f"  load average at the end: {result['machine']['load_avg_1m']:.2f} on {result['machine']['cpu_count']} cores")
     print(f"  written to {OUT}")
 
