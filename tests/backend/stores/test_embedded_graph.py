@@ -232,3 +232,11 @@ def test_a_query_that_cannot_be_evaluated_is_a_client_error(embedded_graph: Embe
     embedded_graph.replace_graph(G, io.BytesIO(nt(2)), RdfFormat.NTRIPLES)
     with pytest.raises(SparqlSyntaxError, match="cannot evaluate"):
         embedded_graph.select("SELECT * WHERE { ?s ?p ?o FILTER(<http://example.org/unknownFunction>(?o)) }")
+
+
+def test_ping_fails_once_the_store_is_closed() -> None:
+    store = EmbeddedGraphStore(None)
+    store.ping()
+    store.close()
+    with pytest.raises(GraphStoreError):
+        store.ping()

@@ -400,3 +400,7 @@ def test_updates_cannot_load_or_federate(loaded: GraphStore, tmp_path: Path) -> 
             loaded.update(update)
     assert f"{EX}stolen" not in loaded.named_graphs()
     assert loaded.triple_count() == 11
+
+
+def test_ping_answers_on_a_working_store(graph_store: GraphStore) -> None:
+    graph_store.ping()

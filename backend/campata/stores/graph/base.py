@@ -164,6 +164,10 @@ class GraphStore(ABC):
     def triple_count(self, graph_iri: str | None = None) -> int:
         """Triples in one named graph, or in the whole store when ``graph_iri`` is None."""
 
+    def ping(self) -> None:
+        """Raise GraphStoreError when the store cannot answer a query."""
+        self.ask("ASK { }")
+
     def close(self) -> None:  # noqa: B027 - optional hook
         """Release files and connections."""
 

@@ -208,10 +208,6 @@ class RemoteGraphStore(GraphStore):
             missing_ok=True,
         )
 
-    def ping(self) -> None:
-        """Raise GraphStoreError when the query endpoint does not answer."""
-        self.ask("ASK { }")
-
     def close(self) -> None:
         self._client.close()
 
