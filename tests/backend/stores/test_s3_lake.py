@@ -15,7 +15,7 @@ from campata.stores.lake.base import LakeError
 from campata.stores.lake.s3 import S3Lake
 from tests.backend.servers import MinioEndpoint, free_port, minio_server
 
-from .test_lake import GeneratedStream, sha256
+from tests.backend.stores.streams import GeneratedStream, sha256
 
 MiB = 1024 * 1024
 
