@@ -88,6 +88,7 @@ def main() -> None:
     georef = Georeference(40.86919, 14.25741, 62.0, azimuth_deg=332.0)
     intrinsics = Intrinsics.from_fov(1280, 960, 66.0, None, "bench")
     times_ms: list[float] = []
+    cpu_ms: list[float] = []
     links_per_photo: list[int] = []
     # Warm-up (numpy dispatch, caches), not timed.
     for _ in range(5):
@@ -105,10 +106,11 @@ def main() -> None:
         pitch = rng.uniform(-10.0, 45.0) if abs(y) > 5.0 else rng.uniform(20.0, 80.0)
         pose = CameraPose(lat, lon, alt, "campata-xmp", "rtk", 0.02, "full",
                           q_cameraToEnu=quaternion_from_hpr(heading, pitch, rng.uniform(-5, 5)))
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         a, b, _ = model_to_camera(pose, georef)
         links = link_elements(lo, hi, a, b, intrinsics)
         times_ms.append((time.perf_counter() - t0) * 1000.0)
+        cpu_ms.append((time.process_time() - c0) * 1000.0)
         links_per_photo.append(len(links))
     result = {
         "benchmark": "element_linking",
@@ -118,6 +120,8 @@ def main() -> None:
         "p95_ms": percentile(times_ms, 0.95),
         "max_ms": max(times_ms),
         "mean_ms": statistics.fmean(times_ms),
+        "cpu_p50_ms": percentile(cpu_ms, 0.50),
+        "cpu_p95_ms": percentile(cpu_ms, 0.95),
         "links_per_photo_mean": statistics.fmean(links_per_photo),
         "links_per_photo_max": max(links_per_photo),
         "target_p95_ms": TARGET_P95_MS,
@@ -130,6 +134,8 @@ def main() -> None:
     print(f"element linking: {result['elements']} elements, {args.photos} photos")
     print(f"  p50 {result['p50_ms']:.2f} ms   p95 {result['p95_ms']:.2f} ms   max {result['max_ms']:.2f} ms"
           f"   (target p95 < {TARGET_P95_MS:g} ms: {'met' if result['meets_target'] else 'NOT met'})")
+    print(f"  CPU time per photo: p50 {result['cpu_p50_ms']:.2f} ms   p95 {result['cpu_p95_ms']:.2f} ms"
+          " (wall time above includes waiting for the CPU on a shared machine)")
     print(f"  links per photo: mean {result['links_per_photo_mean']:.1f}, max {result['links_per_photo_max']}")
     print(f"  load average at the end: {result['machine']['load_avg_1m']:.2f} on {result['machine']['cpu_count']} cores")
     print(f"  written to {OUT}")

@@ -29,8 +29,8 @@ from campata.images.pose import Intrinsics
 DEFAULT_MAX_RANGE_M = 80.0
 """Farthest element distance linked to a photo."""
 NEAR_M = 0.05
-RAY_GRID = (32, 24)
-"""Rays across and down the image for the visibility test."""
+RAY_GRID = (24, 18)
+"""Rays across and down the image for the visibility test (2.75 degrees apart at a 66 degree view)."""
 MIN_SCORE = 1e-3
 
 _LATTICE = np.array(
