@@ -6,11 +6,12 @@ One image (IRI :func:`campata.vocab.image_iri`, from the SHA-256 of its bytes):
   ``dcterms:title`` = the uploaded file name); the lake objects (``campata:original``,
   ``campata:webImage``, ``campata:thumbnail``: lake URLs); ``campata:inScene``;
 - every EXIF and XMP value as one JSON literal (``campata:metadata``, datatype ``rdf:JSON``), as the
-  paper's platform stores them;
+  paper's platform stores them, and the camera intrinsics (``campata:intrinsicsData``);
 - capture time ``dcterms:created`` (xsd:dateTime), author ``dcterms:creator`` and
   ``prov:wasAttributedTo`` (the user IRI), upload time ``dcterms:dateSubmitted``,
   ``campata:registrationStatus`` ("registered" / "unregistered") and the reason when unregistered;
-- the pose node ``<image>#pose`` (``campata:Pose``): latitude, longitude, altitude, camera-to-ENU
+- the pose node ``<image>#pose`` (``campata:Pose``): the whole pose as JSON (``campata:poseData``),
+  latitude, longitude, altitude, camera-to-ENU
   quaternion, heading/pitch/roll, source, registration mode, uncertainties, and a GeoSPARQL point
   (CRS84 WKT) of the camera;
 - the placement node ``<image>#placement``: the quad distance and the full placement as JSON;
@@ -84,6 +85,7 @@ def image_triples(
     add(C + "webImage", _iri(urls["web"]))
     add(C + "thumbnail", _iri(urls["thumbnail"]))
     add(C + "metadata", _typed(json.dumps(metadata, sort_keys=True, separators=(",", ":")), RDF_JSON))
+    add(C + "intrinsicsData", _typed(json.dumps(rec.intrinsics, separators=(",", ":")), RDF_JSON))
     add(C + "registrationStatus", _lit(rec.status))
     if rec.problem:
         add(C + "registrationProblem", _lit(rec.problem))
@@ -99,6 +101,7 @@ def image_triples(
         p = _iri(img + "#pose")
         add(C + "pose", p)
         add(vocab.RDF + "type", _iri(C + "Pose"), p)
+        add(C + "poseData", _typed(json.dumps(pose, separators=(",", ":")), RDF_JSON), p)
         add(C + "latitude", _double(pose["latitude_deg"]), p)
         add(C + "longitude", _double(pose["longitude_deg"]), p)
         if pose.get("altitude_m") is not None:

@@ -357,5 +357,74 @@ def delete_scene_images(platform: Platform, scene_id: str) -> int:
     return len(records)
 
 
+def rebuild_image_index(platform: Platform) -> int:
+    """Rebuild the images' index tables from the scene graphs (the record of truth) and return how
+    many photos were indexed. Lake keys follow from the hashes (:func:`lake_keys`)."""
+    import json
+
+    c = vocab.CAMPATA
+    rows = platform.graph.select(
+        vocab.sparql_prefixes()
+        + """SELECT ?img ?sha ?scene ?status ?problem ?title ?size ?w ?h ?created ?submitted ?creator ?intr
+                    ?pose ?placement WHERE {
+          ?img a campata:Image ; campata:sha256 ?sha ; campata:inScene ?scene ; campata:registrationStatus ?status ;
+               dcterms:title ?title ; campata:byteSize ?size ; campata:widthPx ?w ; campata:heightPx ?h ;
+               dcterms:dateSubmitted ?submitted ; campata:intrinsicsData ?intr .
+          OPTIONAL { ?img campata:registrationProblem ?problem }
+          OPTIONAL { ?img dcterms:created ?created }
+          OPTIONAL { ?img dcterms:creator ?creator }
+          OPTIONAL { ?img campata:pose/campata:poseData ?pose }
+          OPTIONAL { ?img campata:placement/campata:placementData ?placement }
+        }"""
+    )
+    links = platform.graph.select(
+        vocab.sparql_prefixes()
+        + """SELECT ?sha ?model ?el ?score ?coverage ?visibility ?distance WHERE {
+          ?d a campata:Depiction ; campata:image ?img ; campata:element ?el ; campata:inModel ?model ;
+             campata:score ?score ; campata:coverage ?coverage ; campata:visibility ?visibility ;
+             campata:distanceM ?distance . ?img campata:sha256 ?sha }"""
+    )
+    boxes_by_model: dict[str, dict[str, tuple[str, str | None]]] = {}
+    depicts: dict[str, list[Depicted]] = {}
+    model_prefix = vocab.model_iri("")
+    for r in links:
+        model_id = str(r["model"])[len(model_prefix):]
+        global_id = str(r["el"]).rsplit(":element:", 1)[-1]
+        if model_id not in boxes_by_model:
+            b = platform.index.element_boxes(model_id)
+            boxes_by_model[model_id] = {g: (k, n) for g, k, n in zip(b.global_ids, b.ifc_classes, b.names, strict=True)}
+        ifc_class, name = boxes_by_model[model_id].get(global_id, (None, None))
+        depicts.setdefault(str(r["sha"]), []).append(Depicted(
+            model_id, global_id, ifc_class, name, float(r["score"]), float(r["coverage"]),
+            float(r["visibility"]), float(r["distance"])))
+    store = image_store(platform)
+    scene_prefix = vocab.scene_iri("")
+    user_prefix = vocab.user_iri("")
+    count = 0
+    for r in rows:
+        sha = str(r["sha"])
+        pose = json.loads(r["pose"]) if r.get("pose") else None
+        # The store may normalise the xsd:dateTime lexical form: format it as the ingest did.
+        created, epoch = _iso(datetime.fromisoformat(str(r["created"]).replace("Z", "+00:00"))) \
+            if r.get("created") else (None, None)
+        keys = lake_keys(sha)
+        rec = ImageRecord(
+            sha256=sha, scene_id=str(r["scene"])[len(scene_prefix):], status=str(r["status"]),
+            problem=str(r["problem"]) if r.get("problem") else None, filename=str(r["title"]),
+            size_bytes=int(r["size"]), width_px=int(r["w"]), height_px=int(r["h"]), captured_at=created,
+            captured_epoch=epoch, uploaded_at=_iso(datetime.fromisoformat(str(r["submitted"]).replace("Z", "+00:00")))[0],
+            author=str(r["creator"])[len(user_prefix):] if r.get("creator") else None,
+            lat=pose["latitude_deg"] if pose else None, lon=pose["longitude_deg"] if pose else None,
+            alt=pose.get("altitude_m") if pose else None, pose=pose, intrinsics=json.loads(r["intr"]),
+            placement=json.loads(r["placement"]) if r.get("placement") else None,
+            original_key=keys["original"], web_key=keys["web"], thumb_key=keys["thumbnail"],
+            depicts=sorted(depicts.get(sha, []), key=lambda d: (-d.score, d.distance_m)),
+        )
+        store.delete(sha)
+        store.insert(rec)
+        count += 1
+    return count
+
+
 def file_key(rec: ImageRecord, kind: str) -> str:
     return {"original": rec.original_key, "web": rec.web_key, "thumbnail": rec.thumb_key}[kind]

@@ -399,3 +399,36 @@ def test_a_retried_photo_keeps_the_objects_its_failed_attempt_left(app_env):
     sha = retry["id"]
     assert len(list(real.list(f"images/{sha[:2]}/{sha}/"))) == 3
     assert client.get(retry["urls"]["web"], headers=viewer).status_code == 200
+
+
+def test_the_images_index_is_rebuilt_from_the_graph(app_env):
+    from campata.images import service as image_service
+
+    client, app, info, inspector, viewer = app_env
+    platform = app.state.platform
+    registered = upload(client, inspector, pier_photo(info, seed=14)[0]).json()
+    inbox = upload(client, inspector, jpeg_bytes(size=(50, 40)), scene_id=info["empty_scene_id"]).json()
+    with platform.index.write() as db:
+        db.execute("DELETE FROM image_depicts")
+        db.execute("DELETE FROM images")
+    assert client.get("/api/images", headers=viewer).json()["count"] == 0
+    assert image_service.rebuild_image_index(platform) == 2
+    for before in (registered, inbox):
+        after = client.get(f"/api/images/{before['id']}", headers=viewer).json()
+        assert after == {k: v for k, v in before.items() if k != "created"}
+
+
+def test_one_sparql_query_finds_the_photos_of_an_element_since_a_date(app_env):
+    client, app, info, inspector, viewer = app_env
+    platform = app.state.platform
+    img = upload(client, inspector, pier_photo(info, seed=15)[0]).json()
+    rows = platform.graph.select(
+        vocab.sparql_prefixes()
+        + """SELECT ?img ?score WHERE {
+          ?element rdfs:label "Pier P01 pile cap" .
+          ?img campata:depicts ?element ; dcterms:created ?t .
+          ?d campata:image ?img ; campata:element ?element ; campata:score ?score .
+          FILTER(?t >= "2024-01-01T00:00:00Z"^^xsd:dateTime) }"""
+    )
+    assert [r["img"] for r in rows] == [vocab.image_iri(img["id"])]
+    assert 0 < rows[0]["score"] <= 1
