@@ -213,11 +213,17 @@ class _Builder:
         for entity in self.f.by_type("IfcRoot"):
             if entity.GlobalId not in self.guids:
                 entity.GlobalId = _guid(f"auto:{entity.is_a()}:{entity.id()}")
-        # The API keeps related objects in sets; write them in step-id order.
-        for rel in self.f.by_type("IfcRelAssociatesMaterial"):
-            rel.RelatedObjects = sorted(rel.RelatedObjects, key=lambda e: e.id())
-        for rel in self.f.by_type("IfcRelAggregates"):
-            rel.RelatedObjects = sorted(rel.RelatedObjects, key=lambda e: e.id())
+        # The API keeps unordered (EXPRESS SET) attributes in Python sets, whose order changes from
+        # run to run: write them in step-id order. Every Related* attribute of a relationship is a
+        # SET except IfcRelNests.RelatedObjects (a LIST, left as built).
+        for unit_assignment in self.f.by_type("IfcUnitAssignment"):
+            unit_assignment.Units = sorted(unit_assignment.Units, key=lambda e: e.id())
+        for rel in self.f.by_type("IfcRelationship"):
+            if rel.is_a("IfcRelNests"):
+                continue
+            for name, value in rel.get_info(recursive=False, include_identifier=False).items():
+                if name.startswith("Related") and isinstance(value, tuple) and len(value) > 1:
+                    setattr(rel, name, sorted(value, key=lambda e: e.id()))
 
     # -- setup through the API ------------------------------------------------------------------
 

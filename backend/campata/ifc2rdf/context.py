@@ -38,6 +38,7 @@ class GraphContext:
     terms: dict[int, str] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     _seen_global_ids: set[str] = field(default_factory=set)
+    _classes: dict[str, str] = field(default_factory=dict)
 
     @property
     def model_term(self) -> str:
@@ -48,7 +49,7 @@ class GraphContext:
         key = entity.id()
         found = self.terms.get(key)
         if found is None:
-            global_id = entity.GlobalId
+            global_id = entity.get_argument(0)  # IfcRoot.GlobalId
             if global_id in self._seen_global_ids:
                 self.warnings.append(
                     f"duplicate GlobalId {global_id} (#{key}); its triples merge with the first"
@@ -59,13 +60,17 @@ class GraphContext:
         return found
 
     def class_term(self, ifc_class: str) -> str:
-        return iri(self.ifcowl + ifc_class)
+        found = self._classes.get(ifc_class)
+        if found is None:
+            found = self._classes[ifc_class] = iri(self.ifcowl + ifc_class)
+        return found
 
     def describe(self, entity: ifcopenshell.entity_instance, term: str) -> None:
         """rdf:type its ifcOWL class, rdfs:label its Name, its GlobalId."""
         add = self.writer.add
         add(term, RDF_TYPE, self.class_term(entity.is_a()))
-        name = entity.Name
+        # IfcRoot(GlobalId, OwnerHistory, Name, ...) in every schema, read by position for speed.
+        name = entity.get_argument(2)
         if name:
             add(term, RDFS_LABEL, literal(name))
-        add(term, GLOBAL_ID, literal(entity.GlobalId))
+        add(term, GLOBAL_ID, literal(entity.get_argument(0)))

@@ -127,9 +127,9 @@ def _to_element_boxes(
         lo, hi = found
         out.append(
             ElementBox(
-                e.GlobalId,
+                e.get_argument(0),  # IfcRoot.GlobalId
                 e.is_a(),
-                e.Name,
+                e.get_argument(2),  # IfcRoot.Name
                 (float(lo[0]), float(lo[1]), float(lo[2])),
                 (float(hi[0]), float(hi[1]), float(hi[2])),
             )

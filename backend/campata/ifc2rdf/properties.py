@@ -97,13 +97,14 @@ def _single_values(prop: ifcopenshell.entity_instance, cls: str) -> list[tuple[o
     IfcPropertyListValue(.., ListValues, ..), IfcPropertyBoundedValue(.., UpperBoundValue,
     LowerBoundValue, ..)): it is several times faster than by name on large models.
     """
+    arg = prop.get_argument  # positional access without the bounds check of [] (2x faster)
     if cls == "IfcPropertySingleValue":
-        v = prop[2]
-        return [(v.wrappedValue, v.is_a())] if v is not None else []
+        v = arg(2)
+        return [(v.get_argument(0), v.is_a())] if v is not None else []
     if cls in ("IfcPropertyEnumeratedValue", "IfcPropertyListValue"):
-        return [(v.wrappedValue, v.is_a()) for v in (prop[2] or ())]
+        return [(v.get_argument(0), v.is_a()) for v in (arg(2) or ())]
     if cls == "IfcPropertyBoundedValue":
-        return [(v.wrappedValue, v.is_a()) for v in (prop[3], prop[2]) if v is not None]
+        return [(v.get_argument(0), v.is_a()) for v in (arg(3), arg(2)) if v is not None]
     return []
 
 
@@ -146,19 +147,20 @@ def _definition_rows(ctx: GraphContext, definition, cache: _RowCache) -> list[tu
     cls = definition.is_a()
     # IfcPropertySetDefinition attributes: GlobalId, OwnerHistory, Name, Description, then
     # HasProperties (IfcPropertySet) or MethodOfMeasurement, Quantities (IfcElementQuantity).
-    set_name = definition[2] or ""
-    base = vocab.model_iri(ctx.model_id) + ":pset:" + quote(definition[0], safe="_$-.") + ":"
+    arg = definition.get_argument
+    set_name = arg(2) or ""
+    base = vocab.model_iri(ctx.model_id) + ":pset:" + quote(arg(0), safe="_$-.") + ":"
     rows: list[tuple[str, str]] = []
     set_literal = literal(set_name)
     if cls == "IfcPropertySet":
-        items = [(p, p[0], _single_values(p, p.is_a())) for p in (definition[4] or ())]
+        items = [(p, p.get_argument(0), _single_values(p, p.is_a())) for p in (arg(4) or ())]
     elif cls == "IfcElementQuantity":
         items = []
-        for q in definition[5] or ():
+        for q in arg(5) or ():
             measure = QUANTITY_MEASURES.get(q.is_a())
             if measure is None or len(q) < 4:
                 continue
-            items.append((q, q[0], [(q[3], measure)]))
+            items.append((q, q.get_argument(0), [(q.get_argument(3), measure)]))
     else:
         return rows
     for entity, name, values in items:
@@ -204,15 +206,15 @@ def write_properties(ctx: GraphContext, element_ids: set[int], progress=None) ->
     for i, rel in enumerate(rels):
         # IfcRelDefinesByProperties(GlobalId, OwnerHistory, Name, Description, RelatedObjects,
         # RelatingPropertyDefinition), read by position for speed.
-        definition = rel[5]
+        definition = rel.get_argument(5)
         if definition is None or isinstance(definition, tuple) or not definition.is_a("IfcPropertySetDefinition"):
             continue
-        related = [o for o in rel[4] or () if o.id() in element_ids]
+        related = [o for o in rel.get_argument(4) or () if o.id() in element_ids]
         if not related:
             continue
         rows = rows_of(definition)
         for obj in related:
-            own_sets.setdefault(obj.id(), set()).add(definition[2] or "")
+            own_sets.setdefault(obj.id(), set()).add(definition.get_argument(2) or "")
             subject = ctx.term(obj)
             for pred, node in rows:
                 add(subject, pred, node)

@@ -104,13 +104,16 @@ def write_spatial(ctx: GraphContext) -> list[ifcopenshell.entity_instance]:
     def known(entity: ifcopenshell.entity_instance) -> bool:
         return entity.id() in element_ids or entity.id() in zone_class or entity.is_a("IfcProject")
 
+    # Relationships are read by position (same in IFC2X3, IFC4 and IFC4X3): IfcRelAggregates and
+    # IfcRelNests (..., RelatingObject 4, RelatedObjects 5), IfcRelContainedInSpatialStructure
+    # (..., RelatedElements 4, RelatingStructure 5).
     for rel in f.by_type("IfcRelAggregates"):
-        parent = rel.RelatingObject
+        parent = rel.get_argument(4)
         if parent is None or not known(parent):
             continue
         parent_term = ctx.term(parent)
         parent_zone = zone_class.get(parent.id())
-        for child in rel.RelatedObjects or ():
+        for child in rel.get_argument(5) or ():
             if not known(child):
                 continue
             child_term = ctx.term(child)
@@ -127,18 +130,18 @@ def write_spatial(ctx: GraphContext) -> list[ifcopenshell.entity_instance]:
             else:
                 add(parent_term, AGGREGATES, child_term)
     for rel in f.by_type("IfcRelNests"):
-        parent = rel.RelatingObject
+        parent = rel.get_argument(4)
         if parent is None or parent.id() not in element_ids:
             continue
-        for child in rel.RelatedObjects or ():
+        for child in rel.get_argument(5) or ():
             if child.id() in element_ids:
                 add(ctx.term(parent), BOT_HAS_SUB_ELEMENT, ctx.term(child))
     for rel in f.by_type("IfcRelContainedInSpatialStructure"):
-        zone = rel.RelatingStructure
+        zone = rel.get_argument(5)
         if zone is None or zone.id() not in zone_class:
             continue
         zone_term = ctx.term(zone)
-        for child in rel.RelatedElements or ():
+        for child in rel.get_argument(4) or ():
             if child.id() in element_ids:
                 add(zone_term, BOT_CONTAINS_ELEMENT, ctx.term(child))
     return elements

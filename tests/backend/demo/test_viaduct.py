@@ -103,7 +103,10 @@ def test_site_reference_and_map_conversion_agree(demo):
 def test_output_is_deterministic(tmp_path):
     a = write_viaduct(tmp_path / "a.ifc", spans=3)
     b = write_viaduct(tmp_path / "b.ifc", spans=3)
-    assert a.read_bytes().replace(b"a.ifc", b"") == b.read_bytes().replace(b"b.ifc", b"")
+    lines_a = a.read_text().replace("a.ifc", "").splitlines()
+    lines_b = b.read_text().replace("b.ifc", "").splitlines()
+    differing = [(x, y) for x, y in zip(lines_a, lines_b) if x != y]
+    assert len(lines_a) == len(lines_b) and not differing, differing[:3]
 
 
 def test_deck_sits_on_bearings_on_pier_caps(demo, tmp_path):
