@@ -77,7 +77,7 @@ def main() -> None:
     latencies: dict[str, list[float]] = {}
     try:
         with tempfile.TemporaryDirectory(prefix="campata-bench-relay-") as tmp:
-            relay = LocalRelay(Path(tmp) / "data")
+            relay = LocalRelay(Path(tmp) / "data", casters=caster.address)
             relay.start()
             try:
                 for name, run in (("direct", lambda: _direct(caster, len(frames))),

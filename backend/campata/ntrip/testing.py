@@ -200,6 +200,8 @@ class LocalRelay:
     """The ``ntrip`` router alone, served by uvicorn on 127.0.0.1 in a thread (benchmarks, browser tests)."""
 
     data_dir: Path
+    casters: str = ""
+    """``CAMPATA_NTRIP_CASTERS`` of the relay: the local caster's address."""
     port: int = 0
     token: str = ""
     _server: object | None = None
@@ -219,7 +221,7 @@ class LocalRelay:
         from campata.auth.testing import create_user_with_token
         from campata.config import Settings
 
-        settings = Settings(data_dir=self.data_dir, secret_key="local-relay-test-pepper")
+        settings = Settings(data_dir=self.data_dir, secret_key="local-relay-test-pepper", ntrip_casters=self.casters)
         self.token = create_user_with_token(settings, "relay-inspector", "inspector")[1]
         app = FastAPI()
         app.state.settings = settings
@@ -256,7 +258,7 @@ def main() -> None:
     caster = LocalCaster(read_rtcm_frames(shared / RTCM_LOG))
     caster.start()
     with tempfile.TemporaryDirectory(prefix="campata-relay-") as tmp:
-        relay = LocalRelay(Path(tmp) / "data")
+        relay = LocalRelay(Path(tmp) / "data", casters=caster.address)
         relay.start()
         print(json.dumps({
             "relay": relay.url, "token": relay.token, "caster": caster.address, "mountpoint": caster.mountpoint,

@@ -19,8 +19,10 @@ from campata.config import Settings
 
 
 @pytest.fixture
-def settings(tmp_path: Path) -> Settings:
-    return Settings(data_dir=tmp_path / "data", secret_key="a-test-pepper-that-is-not-the-default")
+def settings(tmp_path: Path, caster) -> Settings:
+    # The local caster is on loopback: the relay reaches it only because it is listed.
+    return Settings(data_dir=tmp_path / "data", secret_key="a-test-pepper-that-is-not-the-default",
+                    ntrip_casters=f"{caster.address},127.0.0.1:1")
 
 
 @pytest.fixture
@@ -163,3 +165,15 @@ def test_sourcetable_route_needs_a_token_and_reports_an_unreachable_caster(clien
     assert "127.0.0.1:1" in answer.json()["detail"]
     bad = client.get("/api/ntrip/sourcetable", params={"caster": "bad host!"}, headers=bearer(tokens["viewer"]))
     assert bad.status_code == 422
+
+
+def test_an_unlisted_caster_on_a_private_address_is_refused(client, tokens, caster):
+    for address in ("127.0.0.1:2101", "10.1.2.3:2101", "[::1]:2101", "localhost:2101"):
+        with client.websocket_connect("/api/ntrip/stream", subprotocols=protocols(tokens["inspector"])) as ws:
+            ws.send_text(json.dumps({"caster": address, "mountpoint": caster.mountpoint}))
+            error = json.loads(ws.receive_text())
+        assert error["code"] == "caster-not-allowed", address
+    answer = client.get("/api/ntrip/sourcetable", params={"caster": "192.168.1.10:2101"},
+                        headers=bearer(tokens["viewer"]))
+    assert answer.status_code == 403
+    assert "CAMPATA_NTRIP_CASTERS" in answer.json()["detail"]

@@ -16,23 +16,30 @@ RTCM 3 frame as one binary message, unchanged. The page may send ``{"type": "gga
 "$GNGGA,..."}`` at any time (virtual reference station casters need the rover position). On a
 failure the server sends ``{"type": "error", "code": ..., "message": ...}`` and closes: codes
 ``unauthorized``, ``forbidden``, ``bad-request``, ``caster-unreachable``, ``caster-unauthorized``,
-``mountpoint-unknown``, ``caster-protocol``, ``caster-disconnected``.
+``mountpoint-unknown``, ``caster-protocol``, ``caster-disconnected``, ``caster-not-allowed``.
+
+Which casters: any on a public address, plus those listed in ``CAMPATA_NTRIP_CASTERS``; a caster
+resolving to a loopback, private, link-local or reserved address is refused unless listed, so the
+relay cannot be used to reach the platform's own network.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import ipaddress
 import json
 import logging
+import socket
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, HTTPException, Query, WebSocket, WebSocketDisconnect, status
+from fastapi import APIRouter, HTTPException, Query, Request, WebSocket, WebSocketDisconnect, status
 from pydantic import BaseModel, Field, ValidationError
 
 from campata.auth.dependencies import ViewerUser, get_auth_store
 from campata.auth.roles import Role
 from campata.auth.store import InvalidTokenError, User
+from campata.config import Settings
 from campata.ntrip import (
     Caster,
     Credentials,
@@ -91,6 +98,28 @@ class NtripStreamRequest(BaseModel):
     gga: str | None = Field(default=None, max_length=200)
 
 
+class CasterNotAllowedError(Exception):
+    code = "caster-not-allowed"
+
+
+async def check_caster_allowed(caster: Caster, settings: Settings) -> None:
+    """Raises CasterNotAllowedError unless the caster is listed or all its addresses are public."""
+    listed = {entry.strip().lower() for entry in settings.ntrip_casters.split(",") if entry.strip()}
+    if f"{caster.host.lower()}:{caster.port}" in listed:
+        return
+    host = caster.host.strip("[]")
+    try:
+        infos = await asyncio.get_running_loop().getaddrinfo(host, caster.port, type=socket.SOCK_STREAM)
+    except OSError:
+        return  # unresolvable: the connection attempt reports it
+    for *_, sockaddr in infos:
+        address = ipaddress.ip_address(sockaddr[0])
+        if not address.is_global:
+            raise CasterNotAllowedError(
+                f"caster {caster} is on a non-public address; list it in CAMPATA_NTRIP_CASTERS to allow it"
+            )
+
+
 def _caster_or_422(text: str, tls: bool = False) -> Caster:
     try:
         return parse_caster(text, tls=tls)
@@ -100,6 +129,7 @@ def _caster_or_422(text: str, tls: bool = False) -> Caster:
 
 @router.get("/sourcetable", response_model=SourceTablePublic)
 async def read_sourcetable(
+    request: Request,
     user: ViewerUser,
     caster: Annotated[str, Query(description="host:port of the NTRIP caster", max_length=300)],
     version: Annotated[int, Query(ge=1, le=2, description="NTRIP version, 1 or 2")] = 2,
@@ -107,6 +137,10 @@ async def read_sourcetable(
 ) -> SourceTablePublic:
     """The mountpoints a caster offers (its NTRIP source table)."""
     target = _caster_or_422(caster, tls)
+    try:
+        await check_caster_allowed(target, request.app.state.settings)
+    except CasterNotAllowedError as error:
+        raise HTTPException(status.HTTP_403_FORBIDDEN, detail=str(error)) from None
     try:
         table = await fetch_sourcetable(target, version=1 if version == 1 else 2)
     except NtripError as error:
@@ -175,6 +209,11 @@ async def stream_corrections(websocket: WebSocket) -> None:
         # Pydantic messages quote input values; say only which fields are wrong.
         fields = ", ".join(str(e["loc"][0]) for e in error.errors()) if isinstance(error, ValidationError) else str(error)
         await _fail(websocket, "bad-request", f"invalid stream request: {fields}", CLOSE_BAD_REQUEST)
+        return
+    try:
+        await check_caster_allowed(caster, websocket.app.state.settings)
+    except CasterNotAllowedError as error:
+        await _fail(websocket, error.code, str(error), CLOSE_FORBIDDEN)
         return
     credentials = (
         Credentials(request.username, request.password or "") if request.username is not None else None
