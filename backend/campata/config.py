@@ -64,6 +64,10 @@ class Settings(BaseSettings):
     job_workers: int = 1
     """Background job worker threads in a serving process."""
 
+    ntrip_casters: str = ""
+    """Comma-separated ``host:port`` the NTRIP relay may always reach. Other casters are reached
+    only on public addresses: loopback, private and link-local ones are refused (no SSRF)."""
+
     sparql_timeout_s: float = 30.0
     sparql_result_limit: int = 100_000
 
