@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import platform as host
 import random
 import statistics
@@ -60,7 +61,7 @@ def viaduct_boxes(n_elements: int) -> tuple[np.ndarray, np.ndarray]:
         box((px - 2.0, -6.0, -2.0), (px + 2.0, 6.0, -0.5))
         for i in range(6):
             dx = -1.2 if i % 2 == 0 else 1.2
-            y = (i // 2 - 1) * 3.0 - 1.5 + (i // 2) * 0.0
+            y = -4.5 + 3.0 * (i // 2)
             box((px + dx - 0.4, y - 0.4, -17.0), (px + dx + 0.4, y + 0.4, -2.0))
         for side in (-0.45, 0.45):
             for i in range(6):
@@ -126,8 +127,7 @@ def main() -> None:
         "links_per_photo_max": max(links_per_photo),
         "target_p95_ms": TARGET_P95_MS,
         "meets_target": percentile(times_ms, 0.95) < TARGET_P95_MS,
-        "machine": {"python": host.python_version(), "cpu_count": __import__("os").cpu_count(),
-                    "load_avg_1m": __import__("os").getloadavg()[0]},
+        "machine": {"python": host.python_version(), "cpu_count": os.cpu_count(), "load_avg_1m": os.getloadavg()[0]},
     }
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(json.dumps(result, indent=2) + "\n")

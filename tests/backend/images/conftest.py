@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import math
 import struct
 
 import piexif
@@ -73,11 +74,6 @@ def declare_size(jpeg: bytes, width: int, height: int) -> bytes:
     raise AssertionError("no SOF")
 
 
-@pytest.fixture
-def make_jpeg():
-    return jpeg_bytes
-
-
 # ---- photos with a Campata pose, and a platform with the demo viaduct ------------------------------
 
 import shutil  # noqa: E402
@@ -92,7 +88,7 @@ def campata_xmp(lat, lon, alt, q, *, width=64, height=48, hfov=60.0, mode="rtk",
                 capture="2026-12-14T10:21:07.250Z") -> bytes:
     """An XMP packet in the pose format (backend/campata/images/format.py), for tests that need
     photos at chosen poses; the client's writer is checked against the same reader by the vectors."""
-    fx = width / (2 * __import__("math").tan(__import__("math").radians(hfov) / 2))
+    fx = width / (2 * math.tan(math.radians(hfov) / 2))
     attrs = {
         "campata:PoseVersion": "1", "campata:Latitude": repr(lat), "campata:Longitude": repr(lon),
         "campata:AltitudeMsl": repr(alt), "campata:CameraToEnuQx": repr(q["x"]), "campata:CameraToEnuQy": repr(q["y"]),

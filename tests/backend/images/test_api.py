@@ -4,6 +4,7 @@ demo viaduct: ingest, placement, element links, queries, files, and every kind o
 from __future__ import annotations
 
 import io
+import math
 import threading
 
 import pytest
@@ -78,7 +79,7 @@ def test_a_posed_photo_is_registered_placed_and_linked_to_the_elements_it_shows(
     for x, y, z in corners_model:
         assert y == pytest.approx(-15.0, abs=1e-3)  # 5 m along +Y from y = -20
     xs = sorted(c[0] for c in corners_model)
-    half_width = 5.0 * __import__("math").tan(__import__("math").radians(20.0))
+    half_width = 5.0 * math.tan(math.radians(20.0))
     assert xs[0] == pytest.approx(25.0 - half_width, abs=1e-3) and xs[-1] == pytest.approx(25.0 + half_width, abs=1e-3)
 
     # The graph holds the image in the scene's named graph, with typed pose and the JSON metadata.
