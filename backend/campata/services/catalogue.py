@@ -185,6 +185,23 @@ def remove_model(graph: GraphStore, scene_id: str, model_id: str) -> None:
 
 # ---- reading back (the index rebuild) ------------------------------------------------------------
 
+
+def _time(value: object) -> str:
+    """An xsd:dateTime read back, in the index's form (UTC, milliseconds, ``Z``): stores may give
+    the canonical lexical form, which drops trailing zeros of the fraction.
+
+    >>> _time("2026-12-14T17:00:27.92Z")
+    '2026-12-14T17:00:27.920Z'
+    """
+    from datetime import UTC, datetime
+
+    text = str(value).replace("Z", "+00:00")
+    moment = datetime.fromisoformat(text)
+    if moment.tzinfo is None:
+        moment = moment.replace(tzinfo=UTC)
+    return moment.astimezone(UTC).isoformat(timespec="milliseconds").replace("+00:00", "Z")
+
+
 _P = vocab.sparql_prefixes()
 
 
@@ -196,7 +213,7 @@ def read_scenes(graph: GraphStore) -> list[SceneRecord]:
     )
     return [
         SceneRecord(id=str(r["id"]), name=str(r["name"]), description=str(r.get("description") or ""),
-                    created_at=str(r["created"]))
+                    created_at=_time(r["created"]))
         for r in rows
     ]
 
@@ -233,6 +250,6 @@ def read_models(graph: GraphStore, scene_id: str) -> list[ModelRecord]:
             explicit_georeference=json.loads(r["ej"]) if r.get("ej") else None,
             extent=extent, boxes_key=r.get("boxes"),
             warnings=json.loads(r["warnings"]) if r.get("warnings") else [],
-            created_at=str(r["created"]), updated_at=str(r["modified"]),
+            created_at=_time(r["created"]), updated_at=_time(r["modified"]),
         ))
     return out

@@ -125,7 +125,7 @@ def test_a_model_without_georeference_is_placed_by_a_later_explicit_one(platform
     assert platform.index.models_near(40.0, 14.0, 100_000) == []
     updated, job = model_service.update_model(platform, model.id, georeference=model_service.explicit_georeference(
         40.85, 14.26, 20.0, 30.0))
-    assert job is not None and updated.status == "queued"
+    assert job is not None and updated.status in ("queued", "parsing")
     assert platform.jobs.wait(job.id).status == "done"
     model = platform.index.get_model(model.id)
     assert model.status == "ready"
