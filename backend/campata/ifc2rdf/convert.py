@@ -30,7 +30,6 @@ Progress is reported as ``progress(stage, fraction)`` with the stages "opening",
 
 from __future__ import annotations
 
-import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -52,8 +51,6 @@ from campata.ifc2rdf.materials import write_materials
 from campata.ifc2rdf.ntriples import XSD_DOUBLE, NTriplesWriter, iri, literal
 from campata.ifc2rdf.properties import write_properties
 from campata.ifc2rdf.spatial import write_spatial
-
-log = logging.getLogger(__name__)
 
 Progress = Callable[[str, float], None]
 
@@ -210,21 +207,25 @@ def _convert(
         write_materials(ctx, element_ids)
         report("properties", 1.0)
         report("geometry", 0.0)
-        if job is not None:
-            try:
+        kernel_failed = False
+        try:
+            if job is not None:
                 boxes = job.result(elements)
-            except GeometryKernelError as exc:
-                warnings.append(f"{exc}; bounding boxes left out")
-                boxes = []
-        else:
-            boxes = element_boxes(
-                ifc_file,
-                elements,
-                threads=geometry_threads,
-                progress=lambda f: report("geometry", f),
-            )
+            else:
+                boxes = element_boxes(
+                    ifc_file,
+                    elements,
+                    threads=geometry_threads,
+                    progress=lambda f: report("geometry", f),
+                )
+        except GeometryKernelError as exc:
+            warnings.append(f"{exc}; bounding boxes left out")
+            boxes, kernel_failed = [], True
+        except RuntimeError as exc:  # raised by the kernel in this process (ifcopenshell.geom)
+            warnings.append(f"the geometry kernel failed on this model ({exc}); bounding boxes left out")
+            boxes, kernel_failed = [], True
         report("geometry", 1.0)
-        if not boxes:
+        if not boxes and not kernel_failed:
             warnings.append("model has no element geometry: no bounding boxes or footprints")
         report("writing", 0.0)
         write_boxes(ctx, boxes, georef)
