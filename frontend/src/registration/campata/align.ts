@@ -96,13 +96,19 @@ export function solveAlignment(inp: AlignmentInput): Alignment | null {
   return { yaw_rad: yaw, tx, ty, tz, cax, cay, sumWh: sw, sumWv: swv, infoYaw: info, chi2 };
 }
 
-/** Input extension for the drift-aware solve: σ_i = s_i − s_ref, distance walked relative to the reference fix (<= 0), metres. */
+/**
+ * Input extension for the drift-aware solve. The drift is piecewise linear in distance walked with
+ * one kink at s_k (the latest bridged reset in the window, else a fixed distance back, which also
+ * absorbs the slow wander of the drift direction): `ds` = max(s_i, s_k) − s_ref (<= 0) and
+ * `dsOld` = min(s_i − s_k, 0), metres.
+ */
 export interface DriftInput extends AlignmentInput {
   ds: Float64Array;
+  dsOld: Float64Array;
 }
 
 export function allocDriftInput(capacity: number): DriftInput {
-  return { ...allocAlignmentInput(capacity), ds: new Float64Array(capacity) };
+  return { ...allocAlignmentInput(capacity), ds: new Float64Array(capacity), dsOld: new Float64Array(capacity) };
 }
 
 export interface DriftAlignment {
@@ -110,18 +116,20 @@ export interface DriftAlignment {
   tx: number;
   ty: number;
   tz: number;
-  /** VIO drift rate in ENU (metres of error per metre walked). */
+  /** VIO drift rate in ENU since the kink (metres of error per metre walked). */
   dx: number;
   dy: number;
   dz: number;
-  /** Covariance of (yaw, tx, ty, dx, dy), row-major 5x5 (zeros when not asked for). */
+  /** Covariance of (yaw, tx, ty, dx, dy, dxOld, dyOld), row-major 7x7 (zeros when not asked for). */
   cov: Float64Array;
-  /** Variances of (tz, dz) and their covariance. */
   varTz: number;
   varDz: number;
   covTzDz: number;
   chi2: number;
 }
+
+/** Number of horizontal parameters: yaw, tx, ty, drift rate after and before the kink. */
+export const NP = 7;
 
 /** Solve the n x n system H x = b in place (Gaussian elimination, partial pivoting). False when singular. */
 function solveLinear(h: Float64Array, b: Float64Array, n: number): boolean {
@@ -155,77 +163,72 @@ function solveLinear(h: Float64Array, b: Float64Array, n: number): boolean {
   return true;
 }
 
-const H5 = new Float64Array(25);
-const HW = new Float64Array(25);
-const B5 = new Float64Array(5);
-const E5 = new Float64Array(5);
+const HN = new Float64Array(NP * NP);
+const HW = new Float64Array(NP * NP);
+const BN = new Float64Array(NP);
+const EN = new Float64Array(NP);
+
+function accumulate(w: number, r: number): void {
+  for (let a = 0; a < NP; a++) {
+    const ea = EN[a]!;
+    if (ea === 0) continue;
+    BN[a] = BN[a]! + w * ea * r;
+    for (let b = 0; b < NP; b++) HN[a * NP + b] = HN[a * NP + b]! + w * ea * EN[b]!;
+  }
+}
 
 /**
- * The alignment with a linear VIO drift term: g_i = R(θ) a_i + t + D σ_i, D the drift rate (error
- * per metre walked, ENU) with a zero-mean Gaussian prior of SD `priorDriftH` / `priorDriftV`.
- * Gauss-Newton from the closed-form yaw (three steps: the model is linear in t and D, nearly linear
- * in θ near the Procrustes solution). The VIO of a phone drifts in a direction that wanders slowly
- * (metres of error per hundred metres walked); without D that drift reads as a rotation of the
- * track on straight legs and biases the heading by up to the drift rate in radians.
+ * The alignment with a VIO drift term: g_i = R(θ) a_i + t + D ds_i + D_old dsOld_i, with D, D_old
+ * the drift rates (error per metre walked, ENU) after and before the kink, each with a zero-mean
+ * Gaussian prior of SD `priorDriftH` per axis (vertical: one rate, prior `priorDriftV`). Gauss-Newton
+ * from the closed-form yaw (three steps: the model is linear in t and D, nearly linear in θ near the
+ * Procrustes solution). A phone's VIO drifts in a direction that wanders slowly (metres of error per
+ * hundred metres walked); without D that drift reads as a rotation of the track on straight legs and
+ * biases the heading by up to the drift rate in radians.
  */
 export function solveAlignmentDrift(inp: DriftInput, start: Alignment, priorDriftH: number, priorDriftV: number, withCovariance = true): DriftAlignment | null {
-  const { n, ax, ay, az, gx, gy, gz, wh, wv, ds } = inp;
-  let yaw = start.yaw_rad, tx = start.tx, ty = start.ty, dx = 0, dy = 0;
+  const { n, ax, ay, az, gx, gy, gz, wh, wv, ds, dsOld } = inp;
+  const x = [start.yaw_rad, start.tx, start.ty, 0, 0, 0, 0];
   const pH = 1 / (priorDriftH * priorDriftH);
   for (let it = 0; it < 3; it++) {
-    H5.fill(0);
-    B5.fill(0);
-    const c = Math.cos(yaw), s = Math.sin(yaw);
+    HN.fill(0);
+    BN.fill(0);
+    const c = Math.cos(x[0]!), s = Math.sin(x[0]!);
     for (let i = 0; i < n; i++) {
       const w = wh[i]!;
       if (w === 0) continue;
       const bx = c * ax[i]! - s * ay[i]!;
       const by = s * ax[i]! + c * ay[i]!;
-      const si = ds[i]!;
-      const rx = gx[i]! - (bx + tx + dx * si);
-      const ry = gy[i]! - (by + ty + dy * si);
-      // Rows of the Jacobian of the model: x: [-by, 1, 0, si, 0], y: [bx, 0, 1, 0, si].
-      E5[0] = -by; E5[1] = 1; E5[2] = 0; E5[3] = si; E5[4] = 0;
-      for (let a = 0; a < 5; a++) {
-        const ea = E5[a]!;
-        if (ea === 0) continue;
-        B5[a] = B5[a]! + w * ea * rx;
-        for (let b = 0; b < 5; b++) H5[a * 5 + b] = H5[a * 5 + b]! + w * ea * E5[b]!;
-      }
-      E5[0] = bx; E5[1] = 0; E5[2] = 1; E5[3] = 0; E5[4] = si;
-      for (let a = 0; a < 5; a++) {
-        const ea = E5[a]!;
-        if (ea === 0) continue;
-        B5[a] = B5[a]! + w * ea * ry;
-        for (let b = 0; b < 5; b++) H5[a * 5 + b] = H5[a * 5 + b]! + w * ea * E5[b]!;
-      }
+      const si = ds[i]!, so = dsOld[i]!;
+      const rx = gx[i]! - (bx + x[1]! + x[3]! * si + x[5]! * so);
+      const ry = gy[i]! - (by + x[2]! + x[4]! * si + x[6]! * so);
+      // Jacobian rows of the model: x: [-by, 1, 0, si, 0, so, 0], y: [bx, 0, 1, 0, si, 0, so].
+      EN[0] = -by; EN[1] = 1; EN[2] = 0; EN[3] = si; EN[4] = 0; EN[5] = so; EN[6] = 0;
+      accumulate(w, rx);
+      EN[0] = bx; EN[1] = 0; EN[2] = 1; EN[3] = 0; EN[4] = si; EN[5] = 0; EN[6] = so;
+      accumulate(w, ry);
     }
-    H5[18] = H5[18]! + pH;
-    H5[24] = H5[24]! + pH;
-    B5[3] = B5[3]! - pH * dx;
-    B5[4] = B5[4]! - pH * dy;
-    HW.set(H5);
-    if (!solveLinear(HW, B5, 5)) return null;
-    yaw += B5[0]!;
-    tx += B5[1]!;
-    ty += B5[2]!;
-    dx += B5[3]!;
-    dy += B5[4]!;
+    for (let k = 3; k < NP; k++) {
+      HN[k * NP + k] = HN[k * NP + k]! + pH;
+      BN[k] = BN[k]! - pH * x[k]!;
+    }
+    HW.set(HN);
+    if (!solveLinear(HW, BN, NP)) return null;
+    for (let k = 0; k < NP; k++) x[k] = x[k]! + BN[k]!;
   }
-  // Covariance = H^-1 at the solution (H from the last step is close enough).
-  const cov = new Float64Array(25);
-  for (let k = 0; k < (withCovariance ? 5 : 0); k++) {
-    HW.set(H5);
-    B5.fill(0);
-    B5[k] = 1;
-    if (!solveLinear(HW, B5, 5)) return null;
-    for (let r = 0; r < 5; r++) cov[r * 5 + k] = B5[r]!;
+  const cov = new Float64Array(NP * NP);
+  for (let k = 0; k < (withCovariance ? NP : 0); k++) {
+    HW.set(HN);
+    BN.fill(0);
+    BN[k] = 1;
+    if (!solveLinear(HW, BN, NP)) return null;
+    for (let r = 0; r < NP; r++) cov[r * NP + k] = BN[r]!;
   }
   // Vertical: (tz, dz) by weighted linear least squares with the prior on dz.
   let s00 = 0, s01 = 0, s11 = 1 / (priorDriftV * priorDriftV), r0 = 0, r1 = 0;
   for (let i = 0; i < n; i++) {
     const w = wv[i]!;
-    const si = ds[i]!;
+    const si = ds[i]! + dsOld[i]!;
     const v = gz[i]! - az[i]!;
     s00 += w;
     s01 += w * si;
@@ -242,13 +245,14 @@ export function solveAlignmentDrift(inp: DriftInput, start: Alignment, priorDrif
     varDz = s00 / det;
     covTzDz = -s01 / det;
   }
+  const [yaw, tx, ty, dx, dy, ox, oy] = x as [number, number, number, number, number, number, number];
   const c = Math.cos(yaw), s = Math.sin(yaw);
   let chi2 = 0;
   for (let i = 0; i < n; i++) {
-    const si = ds[i]!;
-    const rx = gx[i]! - (c * ax[i]! - s * ay[i]! + tx + dx * si);
-    const ry = gy[i]! - (s * ax[i]! + c * ay[i]! + ty + dy * si);
-    const rz = gz[i]! - (az[i]! + tz + dz * si);
+    const si = ds[i]!, so = dsOld[i]!;
+    const rx = gx[i]! - (c * ax[i]! - s * ay[i]! + tx + dx * si + ox * so);
+    const ry = gy[i]! - (s * ax[i]! + c * ay[i]! + ty + dy * si + oy * so);
+    const rz = gz[i]! - (az[i]! + tz + dz * (si + so));
     chi2 += wh[i]! * (rx * rx + ry * ry) + wv[i]! * rz * rz;
   }
   return { yaw_rad: yaw, tx, ty, tz, dx, dy, dz, cov, varTz, varDz, covTzDz, chi2 };

@@ -28,7 +28,7 @@ export interface CampataOptions {
   maxHacc_m: number;
   /** vAcc assumed when a fix gives none: this times hAcc. Default 1.7. */
   vaccOverHacc: number;
-  /** Latency before it is estimated, seconds. Default 0.18.18 (the paper's measurement). */
+  /** Latency before it is estimated, seconds. Default 0.18 (the paper's measurement). */
   initialLatency_s: number;
   /** Latency search range upper bound, seconds (lower bound 0). Default 1. */
   maxLatency_s: number;
@@ -50,7 +50,7 @@ export interface CampataOptions {
   driftDirectionLength_m: number;
   /** VIO yaw random walk, degrees per sqrt(metre walked). Default 0.05. */
   yawRandomWalk_deg_per_sqrt_m: number;
-  /** Correlation time of GNSS errors, seconds (inflates sigmas: fixes within it are not independent). Default 20. */
+  /** Correlation time of GNSS errors, seconds: fixes within it are not independent, so the reported sigmas count N_eff = 1 + span/τ of them. Default 20. */
   gnssCorrelation_s: number;
   /** Residual gate against the predicted track, in sigmas. Default 5. */
   outlierGate: number;
@@ -64,7 +64,7 @@ export interface CampataOptions {
   reanchorPersist_s: number;
   /** No usable fix for this long: VIO-only mode, seconds. Default 2.5. */
   outageTimeout_s: number;
-  /** Heading sigma at which the first registration is declared, degrees. Default 0.7. */
+  /** Heading sigma at which the first registration is declared, degrees. Default 0.65. */
   registerHeadingSigma_deg: number;
   /** Horizontal spread of the window needed to register, metres. Default 2.5. */
   minBaseline_m: number;
@@ -86,6 +86,8 @@ export interface CampataOptions {
   resetJump_m: number;
   /** An XR yaw jump larger than this between consecutive frames (< 0.1 s apart) is a reset, degrees. Default 45. */
   resetYaw_deg: number;
+  /** The drift rate may change this far back along the walk (a kink of the piecewise-linear drift), metres. Default 25. */
+  kinkDistance_m: number;
   /** Position uncertainty of a bridged reset, metres. Default 0.05. */
   bridgeSigma_m: number;
   /** Yaw uncertainty of a bridged reset, degrees. Default 0.3. */
@@ -113,7 +115,7 @@ export const CAMPATA_DEFAULTS: Readonly<CampataOptions> = Object.freeze({
   reanchorFixes: 4,
   reanchorPersist_s: 30,
   outageTimeout_s: 2.5,
-  registerHeadingSigma_deg: 0.7,
+  registerHeadingSigma_deg: 0.65,
   minBaseline_m: 2.5,
   minFixes: 5,
   greenHeadingSigma_deg: 0.3,
@@ -124,6 +126,7 @@ export const CAMPATA_DEFAULTS: Readonly<CampataOptions> = Object.freeze({
   blendLever_m: 10,
   resetJump_m: 0.75,
   resetYaw_deg: 45,
+  kinkDistance_m: 25,
   bridgeSigma_m: 0.05,
   bridgeYawSigma_deg: 0.3,
 });
@@ -292,6 +295,7 @@ export class CampataRegistration implements RegistrationEstimator {
       dz = firstNew.position.z - (-s * ox + c * oz);
     }
     this.track.applyRigid(phi, dx, dy, dz);
+    this.lastBridgeS = this.track.distance_m;
     // Transforms: E = Rz(θ) A p_old + t with p_old = Ry(−φ)(p_new − d) gives θ' = θ − φ, t' = t − Rz(θ') A d.
     const fixT = <T extends Transform4>(tr: T | null): T | null => {
       if (!tr) return null;
@@ -495,6 +499,12 @@ export class CampataRegistration implements RegistrationEstimator {
     return (f.hacc * f.hacc) / 2 + wander + rw * rw * ds * lever * lever + f.bridgeVar;
   }
 
+  /** Walked distance of the drift kink: the latest bridged reset if within reach, else `kinkDistance_m` back. */
+  private kinkS(sRef: number): number {
+    const back = sRef - this.options.kinkDistance_m;
+    return this.lastBridgeS !== null && this.lastBridgeS > back ? Math.min(this.lastBridgeS, sRef) : back;
+  }
+
   /** Build the solver input from accepted window fixes with the current robust weights. */
   private fillInput(forSigmas = false): number {
     const inp = this.input;
@@ -527,7 +537,9 @@ export class CampataRegistration implements RegistrationEstimator {
       inp.gz[n] = f.enu[2]!;
       inp.wh[n] = (scale * f.robust) / varH;
       inp.wv[n] = (scale * f.robust) / varV;
-      inp.ds[n] = f.s - last.s;
+      const sk = this.kinkS(last.s);
+      inp.ds[n] = Math.max(f.s, sk) - last.s;
+      inp.dsOld[n] = Math.min(f.s - sk, 0);
       n++;
     }
     inp.n = n;
@@ -570,14 +582,15 @@ export class CampataRegistration implements RegistrationEstimator {
     const acc = this.window.filter((f) => f.state === 'accepted');
     const C = (this.solveOnce(true) ?? sol).cov;
     this.sigmaHeadingAtFix_rad = Math.min(Math.PI, Math.sqrt(Math.max(0, C[0]!)));
-    // Position at the newest fix: J C J^T with J = [[-by, 1, 0, 0, 0], [bx, 0, 1, 0, 0]].
+    // Position at the newest fix: J C J^T with J = [[-by, 1, 0, 0...], [bx, 0, 1, 0...]].
     let varPos = Infinity;
     if (Number.isFinite(last.a[0]!)) {
       const c = Math.cos(sol.yaw_rad), s = Math.sin(sol.yaw_rad);
       const bx = c * last.a[0]! - s * last.a[1]!;
       const by = s * last.a[0]! + c * last.a[1]!;
-      const vx = by * by * C[0]! - 2 * by * C[1]! + C[6]!;
-      const vy = bx * bx * C[0]! + 2 * bx * C[2]! + C[12]!;
+      // C is 7x7 row-major: (0,0) yaw, (1,1) tx, (2,2) ty.
+      const vx = by * by * C[0]! - 2 * by * C[1]! + C[8]!;
+      const vy = bx * bx * C[0]! + 2 * bx * C[2]! + C[16]!;
       varPos = vx + vy;
     }
     this.sigmaPosAtFix_m = Math.sqrt(Math.max(0, varPos));
@@ -740,6 +753,7 @@ export class CampataRegistration implements RegistrationEstimator {
   }
   private prevBlendT: number | null = null;
   private lastGood: XrRecord | null = null;
+  private lastBridgeS: number | null = null;
 
   output(): RegistrationOutput {
     const xr = this.lastXr;
