@@ -103,6 +103,7 @@ async def receive_multipart(
     state: dict = {"headers": {}, "field": None, "name": None, "filename": None, "sink": None, "buf": None,
                    "header_field": b"", "header_value": b"", "error": None}
     sinks: list[_Sink] = []
+    file_names: list[str] = []
 
     def on_part_begin() -> None:
         state.update(headers={}, name=None, filename=None, sink=None, buf=None)
@@ -128,6 +129,7 @@ async def receive_multipart(
             if sinks:
                 raise InvalidUploadError("send one IFC file per upload")
             state["filename"] = disp[b"filename"].decode("utf-8", "replace")
+            file_names.append(state["filename"])
             sink = _Sink(tmp_dir, limit_bytes)
             sinks.append(sink)
             state["sink"] = sink
@@ -173,7 +175,7 @@ async def receive_multipart(
     if not sinks:
         raise InvalidUploadError("the upload has no file: send the IFC file in a multipart part named 'file'")
     sink = sinks[0]
-    return ReceivedFile(sink.path, sink.hash.hexdigest(), sink.size, state["filename"] or "model.ifc", fields)
+    return ReceivedFile(sink.path, sink.hash.hexdigest(), sink.size, file_names[0] or "model.ifc", fields)
 
 
 # ---- what an IFC-SPF file must look like --------------------------------------------------------
