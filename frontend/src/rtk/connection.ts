@@ -64,6 +64,8 @@ export interface RtkConnectionOptions {
   qualityPollInterval_ms?: number;
   /** Use this transport for fixes even when the receiver offers a preferred one. */
   transport?: Transport;
+  /** List every nearby device in the chooser (for UART bridges that do not advertise NUS). */
+  acceptAllDevices?: boolean;
   reconnect?: Partial<ReconnectOptions>;
   /**
    * Bytes per corrections write. Web Bluetooth does not expose the ATT MTU; 20 fits the default
@@ -110,7 +112,6 @@ export class RtkConnection {
   private userDisconnected = false;
   private messageTimes: number[] = [];
   private lastFixT: number | null = null;
-  private lastValueT: number | null = null;
   /** Characteristics (uuid) that delivered a value on the current link. */
   private readonly delivered = new Set<string>();
   private records: BleRecord[] = [];
@@ -174,10 +175,10 @@ export class RtkConnection {
     this.update({ state: 'requesting', lastError: null });
     let device: BluetoothDevice;
     try {
-      device = await bt.requestDevice({
-        filters: [{ services: [RTK_SERVICE] }, { services: [LNS_SERVICE] }, { services: [NUS_SERVICE] }],
-        optionalServices: [RTK_SERVICE, LNS_SERVICE, NUS_SERVICE],
-      });
+      const optionalServices = [RTK_SERVICE, LNS_SERVICE, NUS_SERVICE];
+      device = await bt.requestDevice(this.options.acceptAllDevices
+        ? { acceptAllDevices: true, optionalServices }
+        : { filters: [{ services: [RTK_SERVICE] }, { services: [LNS_SERVICE] }, { services: [NUS_SERVICE] }], optionalServices });
     } catch (error) {
       const cancelled = error instanceof DOMException && error.name === 'NotFoundError';
       this.update({ state: cancelled ? 'idle' : 'failed', lastError: cancelled ? 'no receiver was chosen' : describe(error) });
@@ -228,8 +229,9 @@ export class RtkConnection {
     const now = this.now();
     const windowStart = now - 5;
     while (this.messageTimes.length && (this.messageTimes[0] as number) < windowStart) this.messageTimes.shift();
-    const span = Math.min(5, Math.max(1, this.lastValueT === null ? 5 : now - (this.connectedAt ?? now)));
-    const messagesPerSecond = this.messageTimes.length / span;
+    // Messages in the last 5 s over 5 s, or over the time connected when that is shorter (>= 1 s).
+    const connectedFor_s = this.connectedAt === null ? 5 : now - this.connectedAt;
+    const messagesPerSecond = this.messageTimes.length / Math.min(5, Math.max(1, connectedFor_s));
     const lastFixAge_s = this.lastFixT === null ? null : Math.max(0, now - this.lastFixT);
     const status = { ...this.current, corrections: { ...this.current.corrections }, messagesPerSecond, lastFixAge_s, text: '' };
     status.text = statusText(status);
@@ -380,7 +382,6 @@ export class RtkConnection {
     }
     if (generation !== this.generation) return;
     this.connectedAt = this.now();
-    this.lastValueT = null;
     this.messageTimes = [];
     this.update({ state: 'connected', transport, mode, reconnectAttempt: 0, lastError: null });
     this.startTicker();
@@ -415,7 +416,6 @@ export class RtkConnection {
     if (!view) return;
     const bytes = new Uint8Array(view.buffer.slice(view.byteOffset, view.byteOffset + view.byteLength));
     const t = this.now();
-    this.lastValueT = t;
     this.delivered.add(characteristic);
     const record: BleRecord = { type: 'ble', t, service, characteristic, data: bytesToBase64(bytes) };
     if (this.options.record) this.records.push(record);

@@ -12,9 +12,10 @@
  *
  * Accuracy from GST: `hacc = sqrt(sigma_lat^2 + sigma_lon^2)` and `vacc = sigma_alt`. GST gives the
  * 1-sigma errors along north and east; their root sum square is the RMS radial (2D) error, "DRMS",
- * which is what u-blox reports as hAcc and what the paper thresholds (3 cm). For a circular error it
- * holds about 63 % of fixes (not 39 %, which is the probability of a single "1-sigma" circle).
- * The semi-major axis alone would understate the error by up to sqrt(2).
+ * the same kind of figure as a u-blox hAcc and the one the paper thresholds (3 cm). For a
+ * circular normal error, DRMS = sqrt(2) sigma and P(r <= DRMS) = 1 - e^-1, about 63 % of fixes
+ * (a circle of radius sigma would hold only 1 - e^-0.5, 39 %). The semi-major axis alone would
+ * understate the error by up to a factor sqrt(2).
  */
 
 import { isoUtc, validateFix, type FixOrRejection, type FixType } from './fix.ts';
