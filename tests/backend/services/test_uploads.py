@@ -49,7 +49,7 @@ def test_the_file_is_spooled_and_hashed_while_it_streams_with_the_text_fields(tm
     assert got.sha256 == hashlib.sha256(payload).hexdigest()
     assert got.size_bytes == len(payload) and got.path.read_bytes() == payload
     assert got.fields == {"lat": "40.86919", "lon": "14.2"}
-    assert got.filename == "C:\\models\\bridge.ifc"
+    assert got.filename == "bridge.ifc"  # python-multipart keeps the last path segment
     got.discard()
     assert list(tmp_path.iterdir()) == []
 
