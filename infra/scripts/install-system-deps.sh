@@ -4,6 +4,7 @@ set -euo pipefail
 need=()
 [ -x /usr/bin/chromium ] || need+=(chromium chromium-driver)
 command -v exiftool >/dev/null || need+=(libimage-exiftool-perl)
+command -v g++ >/dev/null || need+=(g++)  # host build of the RTK firmware core (frontend/src/rtk/firmware.test.ts)
 command -v caddy >/dev/null || need+=(caddy)  # parses and validates infra/caddy/Caddyfile in tests
 [ ${#need[@]} -eq 0 ] && exit 0
 SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO=sudo
