@@ -230,6 +230,10 @@ def import_file(
             explicit_georeference=georeference,
         )
         existing = platform.index.claim_model(model)
+        if existing is not None and existing.status == "deleting":
+            # an unfinished deletion of the same file: finish it, then import afresh
+            delete_model(platform, existing.id)
+            existing = platform.index.claim_model(model)
         if existing is not None:
             if existing.status == "failed":
                 return _requeue(platform, existing), False

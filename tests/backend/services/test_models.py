@@ -326,6 +326,22 @@ def test_a_failure_after_the_commit_point_is_finished_by_a_retry_or_the_next_sta
     assert _stored_keys(p) == []
 
 
+def test_uploading_a_file_whose_deletion_was_left_unfinished_finishes_it_and_imports_afresh(
+    platform: Platform, viaduct_ifc: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    scene = scene_service.create_scene(platform, "s")
+    old, _ = _import(platform, viaduct_ifc, scene.id)
+    monkeypatch.setattr(platform.lake, "delete_prefix", lambda prefix: (_ for _ in ()).throw(LakeError("down")))
+    with pytest.raises(DeletionIncompleteError):
+        model_service.delete_model(platform, old.id)
+    monkeypatch.undo()
+    new, created = _import(platform, viaduct_ifc, scene.id)
+    assert created and new.id != old.id and new.status == "ready"
+    assert platform.index.get_model(old.id, include_hidden=True) is None
+    assert vocab.model_iri(old.id) not in platform.graph.named_graphs()
+    assert [m.id for m in platform.index.list_models(scene.id)] == [new.id]
+
+
 def test_deleting_a_scene_deletes_its_models(platform: Platform, viaduct_ifc: Path, shared_data: Path) -> None:
     scene = scene_service.create_scene(platform, "s")
     a, _ = _import(platform, viaduct_ifc, scene.id)
