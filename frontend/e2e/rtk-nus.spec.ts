@@ -1,4 +1,5 @@
 import { expect, test } from '@playwright/test';
+import { BleFixDecoder } from '../src/rtk/decoder.ts';
 import { gnssLog, referenceDecode } from '../src/rtk/test-support.ts';
 import { EmulatedReceiver } from './support/emulated-receiver.ts';
 
@@ -56,6 +57,9 @@ test('a NUS receiver streaming UBX gives the page the fixes pyubx2 decodes', asy
   const recorded = Buffer.concat(records.map((r) => Buffer.from(r.data, 'base64')));
   expect(recorded.equals(Buffer.from(log.subarray(0, recorded.length)))).toBe(true);
   expect(records.every((r) => r.service === NUS && r.characteristic === NUS_TX)).toBe(true);
+  // Replaying the recorded session gives exactly the fixes the page saw, arrival times included.
+  const replay = new BleFixDecoder();
+  expect([...records.flatMap((r) => replay.push(r)), ...replay.flush()]).toEqual(fixes);
 
   // Corrections: real RTCM 3 frames written to NUS RX in 20-byte pieces, without response.
   const rtcmLog = gnssLog('pygnssutils-testdata/pygpsdata-rtcm3.log');
