@@ -134,8 +134,10 @@ def register(app: typer.Typer) -> None:
         if_empty: Annotated[bool, typer.Option("--if-empty", help="Do nothing when the store holds any scene.")] = False,
         spans: Annotated[int, typer.Option(min=1, max=2000, help="Spans of the generated viaduct.")] = 9,
     ) -> None:
-        """Generate the demo viaduct (IFC4X3_ADD2, near the Volto Santo viaduct in Naples) and load it
-        into the 'Volto Santo' scene. Running it again changes nothing."""
+        """Load the demo viaduct into the 'Volto Santo' scene (once; again changes nothing).
+
+        The viaduct is generated as IFC4X3_ADD2, georeferenced near the Volto Santo viaduct in Naples.
+        """
         from campata.demo.viaduct import DEMO_SCENE_NAME, write_viaduct
         from campata.services import scenes as scene_service
 

@@ -13,7 +13,7 @@ import httpx
 import pytest
 from geographiclib.geodesic import Geodesic
 
-from campata.demo.viaduct import DEMO_LATITUDE_DEG, DEMO_LONGITUDE_DEG
+from campata.demo.viaduct import DEMO_LATITUDE_DEG
 from tests.backend.api.conftest import Api
 from tests.backend.services.helpers import HOUSE_SAMPLE, NO_GEOMETRY_SAMPLE
 
