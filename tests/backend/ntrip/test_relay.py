@@ -177,3 +177,17 @@ def test_an_unlisted_caster_on_a_private_address_is_refused(client, tokens, cast
                         headers=bearer(tokens["viewer"]))
     assert answer.status_code == 403
     assert "CAMPATA_NTRIP_CASTERS" in answer.json()["detail"]
+
+
+def test_the_platform_app_mounts_the_relay_under_the_ntrip_service(tmp_path, caster):
+    from campata.main import create_app
+
+    settings = Settings(data_dir=tmp_path / "platform", secret_key="a-test-pepper-that-is-not-the-default",
+                        services="ntrip", ntrip_casters=caster.address)
+    token = create_user_with_token(settings, "field-inspector", "inspector")[1]
+    with TestClient(create_app(settings)) as app_client:
+        assert app_client.get("/api/ntrip/sourcetable", params={"caster": caster.address}).status_code == 401
+        with app_client.websocket_connect("/api/ntrip/stream", subprotocols=protocols(token)) as ws:
+            ws.send_text(request_for(caster))
+            assert json.loads(ws.receive_text())["state"] == "streaming"
+            assert ws.receive_bytes() == caster.frames[0]
