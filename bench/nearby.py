@@ -5,9 +5,11 @@ placed as the platform would see them: half clustered around 250 "cities" (Gauss
 so a 200 m query there finds a few neighbours), half spread uniformly over the sphere, each with
 an extent of 20-400 m. Queries are drawn near cluster centres (busy areas) and uniformly
 (empty areas), plus a set on the antimeridian and at high latitude. Each query is timed with
-``time.perf_counter`` around ``Index.models_near`` (R*Tree candidates + exact geodesic distances).
+``time.perf_counter`` around ``Index.models_near`` (R*Tree candidates + exact geodesic distances),
+at the paper's S_max of 200 m and at 2 km (more candidates per query).
 
-Run: ``.venv/bin/python -m bench.nearby [--models N] [--queries Q]``; prints the figures and writes
+Run: ``.venv/bin/python -m bench.nearby [--models N] [--queries Q] [--radius M ...]``; prints the
+figures and writes
 ``bench/out/nearby.json``.
 """
 
@@ -77,7 +79,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--models", type=int, default=100_000)
     parser.add_argument("--queries", type=int, default=3000)
-    parser.add_argument("--radius", type=float, default=200.0)
+    parser.add_argument("--radius", type=float, action="append",
+                        help="search radius in metres (repeatable; default 200, the paper's S_max, and 2000)")
     args, _ = parser.parse_known_args()
     rng = random.Random(42)
     with tempfile.TemporaryDirectory() as tmp:
@@ -97,39 +100,45 @@ def main() -> None:
                 edge = rng.choice([(rng.uniform(-60, 60), rng.choice([179.9995, -179.9995])),
                                    (rng.choice([89.9995, -89.9995, 85.0, -85.0]), rng.uniform(-180, 180))])
                 points.append(("antimeridian/polar", *edge))
+        radii = args.radius or [200.0, 2000.0]
         for _, lat, lon in points[:200]:  # warm the page cache and the connection
-            index.models_near(lat, lon, args.radius)
-        times_ms: dict[str, list[float]] = {}
-        hits: dict[str, list[int]] = {}
-        for kind, lat, lon in points:
-            t = time.perf_counter()
-            found = index.models_near(lat, lon, args.radius)
-            dt = (time.perf_counter() - t) * 1000.0
-            times_ms.setdefault(kind, []).append(dt)
-            times_ms.setdefault("all", []).append(dt)
-            hits.setdefault(kind, []).append(len(found))
-            hits.setdefault("all", []).append(len(found))
+            index.models_near(lat, lon, radii[0])
+        results = {}
+        for radius in radii:
+            times_ms: dict[str, list[float]] = {}
+            hits: dict[str, list[int]] = {}
+            for kind, lat, lon in points:
+                t = time.perf_counter()
+                found = index.models_near(lat, lon, radius)
+                dt = (time.perf_counter() - t) * 1000.0
+                for key in (kind, "all"):
+                    times_ms.setdefault(key, []).append(dt)
+                    hits.setdefault(key, []).append(len(found))
+            rows = {}
+            for kind in ("all", "busy", "uniform", "antimeridian/polar"):
+                ts = times_ms[kind]
+                rows[kind] = {
+                    "queries": len(ts), "p50_ms": round(percentile(ts, 0.5), 3),
+                    "p95_ms": round(percentile(ts, 0.95), 3), "p99_ms": round(percentile(ts, 0.99), 3),
+                    "max_ms": round(max(ts), 3), "mean_hits": round(statistics.fmean(hits[kind]), 2),
+                    "max_hits": max(hits[kind]),
+                }
+            results[f"{radius:g}"] = rows
         index.close()
-    rows = {}
-    for kind in ("all", "busy", "uniform", "antimeridian/polar"):
-        ts = times_ms[kind]
-        rows[kind] = {
-            "queries": len(ts), "p50_ms": round(percentile(ts, 0.5), 3), "p95_ms": round(percentile(ts, 0.95), 3),
-            "p99_ms": round(percentile(ts, 0.99), 3), "max_ms": round(max(ts), 3),
-            "mean_hits": round(statistics.fmean(hits[kind]), 2), "max_hits": max(hits[kind]),
-        }
     result = {
-        "benchmark": "nearby", "models": args.models, "radius_m": args.radius, "index_build_s": round(build_s, 2),
-        "target_p95_ms": TARGET_P95_MS, "results": rows, "python": host.python_version(),
+        "benchmark": "nearby", "models": args.models, "index_build_s": round(build_s, 2),
+        "target_p95_ms": TARGET_P95_MS, "results_by_radius_m": results, "python": host.python_version(),
         "machine": host.machine(), "measured_at": utc_now(),
     }
-    print(f"nearby models: {args.models} models in the index (built in {build_s:.1f} s), radius {args.radius:g} m")
-    print(f"{'queries':>20} {'n':>6} {'p50 ms':>8} {'p95 ms':>8} {'p99 ms':>8} {'max ms':>8} {'hits':>6}")
-    for kind, r in rows.items():
-        print(f"{kind:>20} {r['queries']:>6} {r['p50_ms']:>8.3f} {r['p95_ms']:>8.3f} {r['p99_ms']:>8.3f} "
-              f"{r['max_ms']:>8.3f} {r['mean_hits']:>6.2f}")
-    verdict = "meets" if rows["all"]["p95_ms"] < TARGET_P95_MS else "misses"
-    print(f"p95 {rows['all']['p95_ms']:.3f} ms {verdict} the target of {TARGET_P95_MS} ms")
+    print(f"nearby models: {args.models} models in the index (built in {build_s:.1f} s)")
+    for radius, rows in results.items():
+        print(f"radius {radius} m")
+        print(f"{'queries':>20} {'n':>6} {'p50 ms':>8} {'p95 ms':>8} {'p99 ms':>8} {'max ms':>8} {'hits':>6}")
+        for kind, r in rows.items():
+            print(f"{kind:>20} {r['queries']:>6} {r['p50_ms']:>8.3f} {r['p95_ms']:>8.3f} {r['p99_ms']:>8.3f} "
+                  f"{r['max_ms']:>8.3f} {r['mean_hits']:>6.2f}")
+        verdict = "meets" if rows["all"]["p95_ms"] < TARGET_P95_MS else "misses"
+        print(f"p95 {rows['all']['p95_ms']:.3f} ms {verdict} the target of {TARGET_P95_MS} ms")
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(json.dumps(result, indent=2))
     print(f"wrote {OUT}")
