@@ -70,11 +70,11 @@ criterion depend on where the receiver's error happens to be when RTK returns)."
 
 # --- simulation and replay --------------------------------------------------------------------------
 
-def _simulate_one(args: tuple[str, int, str]) -> str:
+def _simulate_one(args: tuple[str, int, str, str | None]) -> str:
     from campata.sim import simulate, write_session
 
-    name, seed, path = args
-    write_session(simulate(name, seed), path)
+    name, seed, path, ble = args
+    write_session(simulate(name, seed, ble=ble), path)
     return path
 
 
@@ -334,6 +334,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="one seed per scenario (development)")
     ap.add_argument("--seeds", type=int, default=3, help="seeds per scenario (default 3)")
     ap.add_argument("--scenario", action="append", choices=sorted(SCENARIOS), help="only these scenarios")
+    ap.add_argument("--ble", action="store_true",
+                    help="sessions also carry the fixes as raw NUS/NMEA notifications: the replay reads them through its parsers")
     ap.add_argument("--jobs", type=int, default=2, help="parallel simulations/replays (default 2, the machine's cores)")
     ap.add_argument("--floor-window-m", type=float, default=WINDOW_DISTANCE_M,
                     help="the floor oracle's window, metres walked (default: campata's 60)")
@@ -346,7 +348,7 @@ def main(argv: list[str] | None = None) -> int:
     args.work_dir.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
 
-    jobs = [(n, s, str(args.work_dir / f"{n}-{s}.jsonl")) for n in names for s in seeds]
+    jobs = [(n, s, str(args.work_dir / f"{n}-{s}.jsonl"), "nmea" if args.ble else None) for n in names for s in seeds]
     with ProcessPoolExecutor(max_workers=args.jobs) as ex:
         list(ex.map(_simulate_one, jobs))
     t_sim = time.perf_counter() - t_start
@@ -367,6 +369,7 @@ def main(argv: list[str] | None = None) -> int:
 
     results: dict[str, Any] = {
         "seeds": seeds,
+        "fix_source": "ble (NUS/NMEA)" if args.ble else "fix records",
         "floor_window": {"distance_m": args.floor_window_m, "max_fixes": WINDOW_MAX_FIXES, "max_age_s": WINDOW_MAX_AGE_S},
         "scenarios": {},
     }

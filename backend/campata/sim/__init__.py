@@ -3,7 +3,8 @@ WebXR device and an RTK receiver, with ground truth, for the replay harness and 
 benchmark (``campata sim``, ``make bench-registration``).
 
 Data flow: scenario -> true motion (:mod:`.trajectory`) -> reported XR poses (:mod:`.vio`) and RTK
-fixes (:mod:`.gnss`) -> records (:mod:`.session`) -> JSON Lines (:mod:`.writer`).
+fixes (:mod:`.gnss`) -> records (:mod:`.session`; optionally the fixes also as raw NUS/NMEA
+notifications, :mod:`.ble`) -> JSON Lines (:mod:`.writer`).
 
 Noise assumptions (also written into every session's meta line under ``assumptions`` and printed
 by the benchmark beside its figures):

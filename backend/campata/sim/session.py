@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from campata.sim import ble as ble_model
 from campata.sim import gnss as gnss_model
 from campata.sim import trajectory as traj_model
 from campata.sim import vio as vio_model
@@ -41,6 +42,8 @@ class SimulatedSession:
     vio: vio_model.VioTrack
     gnss: gnss_model.GnssEpochs
     deck: tuple[float, float] | None
+    ble: str | None = None
+    """'nmea': also write the fixes as raw NUS notifications (``ble`` records), see :mod:`.ble`."""
     meta: dict[str, Any] = field(default_factory=dict)
 
     # --- derived geodetic quantities -------------------------------------------------------------
@@ -74,9 +77,18 @@ class SimulatedSession:
         g = self.gnss
         flat, flon, fh = self.fixes_geodetic()
         n_geoid = self.scenario.site.geoid_undulation_m
-        fixes = []
+        fixes: list[tuple[float, str]] = []
+        t_ble_free = 0.0
         for i in np.flatnonzero(g.delivered):
             gnss_time = GNSS_EPOCH0 + dt.timedelta(seconds=round(i / self.rtk_hz, 6))
+            if self.ble == "nmea":
+                payload = ble_model.epoch_sentences(
+                    gnss_time, float(flat[i]), _lon180(float(flon[i])), float(fh[i] - n_geoid), n_geoid,
+                    float(g.hacc_m[i]), float(g.vacc_m[i]), str(g.fix_type[i]), int(g.satellites[i]),
+                ).encode("ascii")
+                for tb, chunk in ble_model.notifications(payload, float(g.t_arrival[i]), t_ble_free):
+                    fixes.append((tb, ble_model.ble_record(tb, chunk)))
+                t_ble_free = float(g.t_arrival[i]) + 1e-6
             fixes.append((
                 float(g.t_arrival[i]),
                 '{"type":"fix","t":%.6f,"lat":%.10f,"lon":%.10f,"alt":%.4f,"alt_ellipsoid":%.4f,'
@@ -162,9 +174,14 @@ def assumptions(scenario: Scenario, rtk_hz: int, deck: tuple[float, float] | Non
 
 
 def simulate(
-    name: str, seed: int, duration_s: float | None = None, rtk_hz: int | None = None
+    name: str, seed: int, duration_s: float | None = None, rtk_hz: int | None = None, ble: str | None = None
 ) -> SimulatedSession:
-    """Simulate scenario ``name`` with ``seed``; defaults: the scenario's duration and RTK rate."""
+    """Simulate scenario ``name`` with ``seed``; defaults: the scenario's duration and RTK rate.
+
+    ``ble='nmea'`` also writes the fixes as raw NUS notifications (the random draws do not change).
+    """
+    if ble not in (None, "nmea"):
+        raise ValueError(f"BLE stream must be 'nmea' or none, got {ble!r}")
     scenario = get_scenario(name)
     duration = float(duration_s if duration_s is not None else scenario.duration_s)
     if not math.isfinite(duration) or duration < scenario.min_duration_s:
@@ -191,7 +208,7 @@ def simulate(
         multipath=scenario.multipath, latency_s=scenario.latency_s, latency_jitter=scenario.latency_jitter,
     )
 
-    session = SimulatedSession(scenario, int(seed), duration, hz, frame, traj, vio, gnss, deck_dev)
+    session = SimulatedSession(scenario, int(seed), duration, hz, frame, traj, vio, gnss, deck_dev, ble)
     session.meta = {
         "type": "meta",
         "format": "campata-session",
@@ -202,7 +219,8 @@ def simulate(
         "seed": int(seed),
         "geoid_undulation_m": site.geoid_undulation_m,
         "device": {"xr_runtime": "campata sim", "xr_hz": traj_model.XR_HZ, "reference_space": "local-floor"},
-        "receiver": {"transport": "sim", "rtk_hz": hz},
+        "receiver": ({"transport": "nus", "protocol": "nmea", "sentences": "RMC,GGA,GST", "rtk_hz": hz}
+                     if ble == "nmea" else {"transport": "sim", "rtk_hz": hz}),
         "site": {"name": site.name, "lat": site.lat_deg, "lon": site.lon_deg, "ground_alt": site.ground_alt_m},
         "clock": {"t_epoch0": round(t_first, 6), "gnss_epoch0": GNSS_EPOCH0.strftime("%Y-%m-%dT%H:%M:%S.000Z")},
         "events": {
