@@ -323,3 +323,26 @@ def test_unknown_ids_answer_404(api: Api) -> None:
         r = api.client.get(path, headers=api.as_("viewer"))
         assert r.status_code == 404, path
         assert "nope" in r.json()["detail"]
+
+
+def test_a_file_that_fails_to_parse_fails_its_job_with_the_reason_on_every_channel(api: Api, tmp_path: Path) -> None:
+    broken = tmp_path / "broken.ifc"
+    broken.write_bytes(
+        b"ISO-10303-21;\nHEADER;\nFILE_DESCRIPTION((''),'2;1');\nFILE_NAME('b.ifc','',(''),(''),'','','');\n"
+        b"FILE_SCHEMA(('IFC4'));\nENDSEC;\nDATA;\n#1=IFCWALL('x',$,$,$,$,$,$,$,$);\nENDSEC;\nEND-ISO-10303-21;\n"
+    )
+    scene = _scene(api)
+    body = _upload(api, scene["id"], broken).json()
+    with api.client.stream("GET", f"/api/jobs/{body['job_id']}/events", headers=api.as_("viewer")) as r:
+        lines = list(r.iter_lines())
+    last_event = [line for line in lines if line.startswith("event:")][-1]
+    assert last_event == "event: failed"
+    job = api.client.get(f"/api/jobs/{body['job_id']}", headers=api.as_("viewer")).json()
+    assert job["status"] == "failed" and "IfcProject" in job["message"]
+    assert str(api.platform.tmp_dir) not in job["message"]
+    model = api.client.get(f"/api/models/{body['id']}", headers=api.as_("viewer")).json()
+    assert model["status"] == "failed" and model["message"] == job["message"]
+    assert f"urn:campata:model:{body['id']}" not in api.platform.graph.named_graphs()
+    # the failed model can be deleted like any other
+    assert api.client.delete(f"/api/models/{body['id']}", headers=api.as_("inspector")).status_code == 204
+    assert list(api.platform.lake.list("")) == []

@@ -382,3 +382,33 @@ def test_the_index_is_rebuilt_from_the_graph_and_the_lake(any_platform: Platform
     assert boxes_after.global_ids == boxes_before.global_ids
     assert (boxes_after.min_xyz == boxes_before.min_xyz).all() and (boxes_after.max_xyz == boxes_before.max_xyz).all()
     assert [n.model.id for n in p.index.models_near(DEMO_LATITUDE_DEG, DEMO_LONGITUDE_DEG, 200)] == [a.id]
+
+
+def test_a_separate_parser_process_runs_the_jobs_the_scenes_service_queues(
+    remote_graph, s3_lake, viaduct_ifc: Path, tmp_path: Path, oxigraph_endpoint, minio_endpoint
+) -> None:
+    from campata.platform import open_platform
+    from campata.stores.graph.remote import RemoteGraphStore
+    from campata.stores.lake.s3 import S3Lake
+    from tests.backend.services.helpers import settings_for
+
+    data = tmp_path / "shared"
+    scenes_side = open_platform(settings_for(data, services="scenes"), graph=remote_graph, lake=s3_lake)
+    endpoint, access_key, secret_key = minio_endpoint
+    parser_side = open_platform(
+        settings_for(data, services="parser"), isolate_jobs=False,
+        graph=RemoteGraphStore(*oxigraph_endpoint, timeout_s=30.0),
+        lake=S3Lake(endpoint, access_key, secret_key, s3_lake.bucket, secure=False),
+    )
+    try:
+        assert not scenes_side.jobs.running and parser_side.jobs.running
+        scene = scene_service.create_scene(scenes_side, "s")
+        model, _ = model_service.import_file(scenes_side, scene.id, spool(scenes_side, viaduct_ifc))
+        job = scenes_side.jobs.wait(model.job_id, timeout_s=60)
+        assert job.status == "done" and job.worker == parser_side.jobs.worker_id
+        assert scenes_side.index.get_model(model.id).status == "ready"
+        assert vocab.model_iri(model.id) in scenes_side.graph.named_graphs()
+    finally:
+        parser_side.close()
+        scenes_side.jobs.stop()
+        scenes_side.index.close()
