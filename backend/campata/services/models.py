@@ -400,7 +400,7 @@ class ImportIfcJob:
         if georef is None:
             status = "not_georeferenced"
             message = ("the model is not georeferenced: give its latitude, longitude, altitude and azimuth "
-                       "(PATCH /api/models/{id}) to place it")
+                       f"(PATCH /api/models/{model.id}) to place it")
         else:
             status = "ready"
             message = None
