@@ -359,3 +359,25 @@ def test_latitude_91_in_metadata_is_refused_before_any_work():
     with pytest.raises(GeoreferenceError, match="latitude"):
         Georeference(91.0, 14.0, 0.0)
     assert math.isfinite(Georeference(90.0, 14.0, 0.0).latitude_deg)
+
+
+def test_awkward_names_and_model_ids_give_valid_ntriples_for_rdflib(tmp_path):
+    import rdflib
+
+    model = ifcopenshell.file(schema="IFC4")
+    ifcopenshell.api.root.create_entity(model, ifc_class="IfcProject", name="p")
+    name = 'Wall "north"\nline two \\ back-slash, tab\t and ünïcödé <tag>'
+    wall = ifcopenshell.api.root.create_entity(model, ifc_class="IfcWall", name=name)
+    pset = ifcopenshell.api.pset.add_pset(model, product=wall, name="Pset_Odd Name/1")
+    ifcopenshell.api.pset.edit_pset(model, pset=pset, properties={"Remark {1}": 'a "quoted"\r\nvalue'})
+    path = tmp_path / "odd.ifc"
+    model.write(str(path))
+    model_id = "scene 1/model ü"
+    conv = convert(path, model_id=model_id, out_dir=tmp_path / "out")
+    g = rdflib.Graph()
+    g.parse(str(conv.ntriples_path), format="nt")
+    assert 0 < len(g) <= conv.triple_count
+    element = rdflib.URIRef(vocab.element_iri(model_id, wall.GlobalId))
+    assert str(g.value(element, rdflib.RDFS.label)) == name
+    rows = list(g.query(PREFIXES + f"SELECT ?v WHERE {{ <{element}> props:remark1/rdf:value ?v }}"))
+    assert [str(r[0]) for r in rows] == ['a "quoted"\r\nvalue']
