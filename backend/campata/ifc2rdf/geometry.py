@@ -152,20 +152,6 @@ def element_boxes(
     return _to_element_boxes(elements, boxes)
 
 
-def _die_with_parent() -> None:
-    """In the child before exec: ask Linux to kill it when its parent dies (prctl
-    PR_SET_PDEATHSIG), so a conversion killed midway leaves no meshing process behind."""
-    try:
-        import ctypes
-        import signal
-
-        libc = ctypes.CDLL(None, use_errno=True)
-        pr_set_pdeathsig = 1
-        libc.prctl(pr_set_pdeathsig, signal.SIGKILL, 0, 0, 0)
-    except (OSError, AttributeError):
-        pass
-
-
 class BoxesJob:
     """Bounding boxes computed in a child process while the caller writes the rest of the graph.
 
@@ -173,10 +159,12 @@ class BoxesJob:
     Python work on properties; a separate process does, and it also keeps a kernel crash on a
     malformed shape away from the platform process (the boxes are then missing, with a warning,
     instead of the server going down). The child (:mod:`campata.ifc2rdf.boxes_worker`) re-reads
-    the file and hands back its boxes through a temporary .npz file outside the output folder.
+    the file and hands back its boxes through a temporary .npz file outside the output folder; it
+    dies with its parent, so a conversion killed midway leaves no meshing process behind.
     """
 
     def __init__(self, path: str, threads: int | None = None):
+        import os
         import subprocess
         import sys
         import tempfile
@@ -186,11 +174,10 @@ class BoxesJob:
         self._log = open(Path(self._tmp.name) / "stderr.txt", "wb")
         self._proc = subprocess.Popen(
             [sys.executable, "-m", "campata.ifc2rdf.boxes_worker", path,
-             str(threads or _default_threads()), str(self._out)],
+             str(threads or _default_threads()), str(self._out), str(os.getpid())],
             stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL,
             stderr=self._log,
-            preexec_fn=_die_with_parent,
         )
 
     def result(self, elements: list[ifcopenshell.entity_instance]) -> list[ElementBox]:
