@@ -127,7 +127,7 @@ export const CAMPATA_DEFAULTS: Readonly<CampataOptions> = Object.freeze({
   resetJump_m: 0.75,
   resetYaw_deg: 45,
   kinkDistance_m: 25,
-  bridgeSigma_m: 0.05,
+  bridgeSigma_m: 0.1,
   bridgeYawSigma_deg: 0.3,
 });
 
@@ -240,6 +240,8 @@ export class CampataRegistration implements RegistrationEstimator {
     }
     this.lastXrT = r.t;
     this.lastXr = r;
+    this.recentYaw.push([r.t, viewerYawInXr_rad(r.orientation)]);
+    if (this.recentYaw.length > 8) this.recentYaw.shift();
     // While tracking is lost the runtime holds the position (emulatedPosition): not a VIO measurement.
     if (!r.emulated_position) {
       this.track.push(r.t, r.position.x, r.position.y, r.position.z);
@@ -276,7 +278,8 @@ export class CampataRegistration implements RegistrationEstimator {
     } else {
       // The orientation stays tracked (IMU) while the position is lost: the yaw bridge is exact; the
       // old position is extrapolated from the last tracked one at the walking velocity before the loss.
-      phi = wrapPi(viewerYawInXr_rad(firstNew.orientation) - viewerYawInXr_rad(prevOld.orientation));
+      // The head turns between the two frames too: extrapolate the old yaw at the yaw rate of the last ~0.1 s.
+      phi = wrapPi(viewerYawInXr_rad(firstNew.orientation) - viewerYawInXr_rad(prevOld.orientation) - this.yawRate_radps() * (firstNew.t - prevOld.t));
       const c = Math.cos(phi), s = Math.sin(phi);
       let ox = prevOld.position.x, oy = prevOld.position.y, oz = prevOld.position.z;
       const good = this.lastGood;
@@ -754,6 +757,17 @@ export class CampataRegistration implements RegistrationEstimator {
   private prevBlendT: number | null = null;
   private lastGood: XrRecord | null = null;
   private lastBridgeS: number | null = null;
+  /** (t, viewer yaw in XR) of the latest frames, for the yaw rate at a bridge. */
+  private recentYaw: [number, number][] = [];
+
+  /** Viewer yaw rate about the XR vertical over the latest frames, rad/s (0 when unknown). */
+  private yawRate_radps(): number {
+    const n = this.recentYaw.length;
+    if (n < 2) return 0;
+    const [t0, y0] = this.recentYaw[0]!;
+    const [t1, y1] = this.recentYaw[n - 1]!;
+    return t1 > t0 ? wrapPi(y1 - y0) / (t1 - t0) : 0;
+  }
 
   output(): RegistrationOutput {
     const xr = this.lastXr;
