@@ -114,6 +114,9 @@ def _json_value(value):
     return str(value)
 
 
+_BASE_NAMES = {t.value: t.name for t in ExifTags.Base}
+_GPS_NAMES = {t.value: t.name for t in ExifTags.GPS}
+
 MAX_JSON_BINARY_BYTES = 4096
 """Binary tags larger than this (maker notes, thumbnails) are summarised, not copied, in the JSON."""
 
@@ -509,12 +512,10 @@ def read_metadata(image: Image.Image) -> ImageMetadata:
         base, gps_ifd, exif_ifd = {}, {}, {}
     if GPS_IFD in base and not gps_ifd:
         problems.append("EXIF GPS IFD pointer does not lead to a readable IFD")
-    base_names = {t.value: t.name for t in ExifTags.Base}
-    gps_names = {t.value: t.name for t in ExifTags.GPS}
     exif_json = {
-        "ifd0": _ifd_json({k: v for k, v in base.items() if k not in (GPS_IFD, EXIF_IFD)}, base_names),
-        "exif": _ifd_json(exif_ifd, base_names),
-        "gps": _ifd_json(gps_ifd, gps_names),
+        "ifd0": _ifd_json({k: v for k, v in base.items() if k not in (GPS_IFD, EXIF_IFD)}, _BASE_NAMES),
+        "exif": _ifd_json(exif_ifd, _BASE_NAMES),
+        "gps": _ifd_json(gps_ifd, _GPS_NAMES),
     }
     props: XmpProperties = {}
     raw_xmp = image.info.get("xmp")

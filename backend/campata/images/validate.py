@@ -21,6 +21,7 @@ original), so its long edge lies in (640, 1280] px for any photo larger than tha
 THUMB_LONG_EDGE_PX = 256
 RENDITION_QUALITY = 82
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+ORIENTATION_TAG = 0x0112
 
 
 class ImageRejectedError(ValueError):
@@ -137,7 +138,8 @@ def make_renditions(image: Image.Image) -> Renditions:
         raise CorruptJpegError(f"the JPEG image data is corrupt: {exc}") from exc
     web = image if image.mode in ("RGB", "L") else image.convert("RGB")
     try:
-        web = ImageOps.exif_transpose(web)
+        if image.getexif().get(ORIENTATION_TAG, 1) in range(2, 9):
+            web = ImageOps.exif_transpose(web)
     except Exception:  # noqa: BLE001 - a corrupt Orientation tag must not lose the photo
         pass
     if max(web.size) > WEB_MAX_LONG_EDGE_PX:  # larger than 8 x 1280 px: resample the 1/8 decode
