@@ -221,6 +221,27 @@ def model_to_map(conv: MapConversion, xyz_model_m: Sequence[float]) -> tuple[flo
     return float(e), float(n), float(h)
 
 
+def _unit_name_m(name: object) -> float | None:
+    """Metres per unit of an IFC2X3 ePSet_ProjectedCRS MapUnit label (an IfcSIUnitName with its
+    prefix, e.g. "METRE", "MILLIMETRE", or a foot), None when not recognised.
+
+    >>> _unit_name_m("MILLIMETRE"), _unit_name_m("METRE"), _unit_name_m("US survey foot")
+    (0.001, 1.0, 0.3048006096012192)
+    """
+    if not isinstance(name, str) or not name.strip():
+        return None
+    text = name.strip().upper().replace(".", "")
+    if "FOOT" in text or "FEET" in text:
+        # US survey foot: 1200/3937 m; international foot: 0.3048 m.
+        return 1200.0 / 3937.0 if ("US" in text or "SURVEY" in text) else 0.3048
+    if "METRE" not in text and "METER" not in text:
+        return None
+    for prefix, factor in (("MILLI", 1e-3), ("CENTI", 1e-2), ("DECI", 1e-1), ("KILO", 1e3)):
+        if text.startswith(prefix):
+            return factor
+    return 1.0
+
+
 def _named_unit_m(unit: ifcopenshell.entity_instance | None) -> float | None:
     if unit is None:
         return None
@@ -285,10 +306,7 @@ def map_conversion_from_file(ifc_file: ifcopenshell.file) -> MapConversion | Non
             return None
         crs = ifcopenshell.util.element.get_pset(projects[0], "ePSet_ProjectedCRS") or {}
         crs_name = crs.get("Name")
-        map_unit_m = None
-        map_unit_name = crs.get("MapUnit")
-        if isinstance(map_unit_name, str) and map_unit_name:
-            map_unit_m = 1.0 if "METRE" in map_unit_name.upper() else None
+        map_unit_m = _unit_name_m(crs.get("MapUnit"))
         e, n, h = (float(conv.get(k) or 0.0) for k in ("Eastings", "Northings", "OrthogonalHeight"))
         xaa = float(conv.get("XAxisAbscissa") or 0.0)
         xao = float(conv.get("XAxisOrdinate") or 0.0)
