@@ -30,6 +30,7 @@ It comes, in the order DESIGN.md gives, from
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -371,12 +372,20 @@ def map_conversion_from_file(ifc_file: ifcopenshell.file) -> MapConversion | Non
 def _pyproj_crs(crs_name: str | None):
     import pyproj
 
-    if not crs_name:
+    if not crs_name or not crs_name.strip():
         return None
-    try:
-        return pyproj.CRS.from_user_input(crs_name.strip())
-    except pyproj.exceptions.CRSError:
-        return None
+    # An authority code ("EPSG:25832", "urn:ogc:def:crs:EPSG::25832") or a CRS name PROJ knows
+    # ("WGS 84 / UTM zone 33N"); exporters also write "EPSG: 25832" or "epsg 25832".
+    candidates = [crs_name.strip()]
+    match = re.fullmatch(r"\s*([A-Za-z]+)\s*[: ]\s*(\d+)\s*", crs_name)
+    if match:
+        candidates.insert(0, f"{match.group(1).upper()}:{match.group(2)}")
+    for candidate in candidates:
+        try:
+            return pyproj.CRS.from_user_input(candidate)
+        except pyproj.exceptions.CRSError:
+            continue
+    return None
 
 
 def _crs_unit_m(crs_name: str | None) -> float | None:

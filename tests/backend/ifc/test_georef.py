@@ -309,3 +309,20 @@ def test_ifc2x3_map_conversion_property_sets(tmp_path):
     # Model +Y along grid north: the azimuth is the meridian convergence alone.
     factors = pyproj.Proj("EPSG:32633").get_factors(lon, lat)
     assert g.azimuth_deg == pytest.approx(factors.meridian_convergence % 360.0, abs=1e-6)
+
+
+@pytest.mark.parametrize(
+    "name, code",
+    [("EPSG:25832", "25832"), ("EPSG: 25832", "25832"), ("epsg 3857", "3857"),
+     ("WGS 84 / UTM zone 33N", "32633"), ("urn:ogc:def:crs:EPSG::31467", "31467")],
+)
+def test_crs_names_as_exporters_write_them(name, code):
+    from campata.ifc.georef import _pyproj_crs
+
+    assert _pyproj_crs(name).to_authority() == ("EPSG", code)
+
+
+def test_unknown_crs_names_resolve_to_nothing():
+    from campata.ifc.georef import _pyproj_crs
+
+    assert _pyproj_crs("") is None and _pyproj_crs("my local grid") is None
