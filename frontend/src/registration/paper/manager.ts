@@ -10,7 +10,8 @@
  *    the two distances agree within Δd = 0.12 m, one azimuth sample is taken: the great-circle
  *    bearing β of T_0 -> T_n (eq. 4) minus the VIO direction β'; T_0 then moves to T_n (on a
  *    mismatch too, as the paper says);
- * 3. the azimuth samples of the last T = 120 s are averaged as unit vectors (section 3.2.1);
+ * 3. the azimuth samples of the last T seconds (T >= 120 s, eq. 21) are averaged as unit vectors
+ *    (section 3.2.1);
  * 4. each fix gives, through the current azimuth, the position of the local frame's origin
  *    (eqs. 5, 6, and 10 for the height); these are filtered by the weighted moving means of eqs.
  *    22-26;
@@ -54,13 +55,13 @@ export interface PaperOptions {
   alignmentDistance_m: number;
   /** Distance tolerance Δd, metres (eq. 21). Default 0.12. */
   distanceTolerance_m: number;
-  /** Azimuth filter window T, seconds (eq. 21: T >= 120). Default 120. */
+  /** Azimuth filter window T, seconds (eq. 21 asks T >= 120; 180 measured best of 120/180/300 on the open-sky benchmark). Default 180. */
   azimuthWindow_s: number;
   /** RTK accuracy threshold on the weighted accuracy, metres (section 3.2). Default 0.03. */
   rtkThreshold_m: number;
   /** hAccMin of eq. 22, metres. Default 0.014. */
   hAccMin_m: number;
-  /** Window of the position moving mean, seconds (open in the paper). Default 10. */
+  /** Window of the position moving mean, seconds (open in the paper; 2 measured best of 1/2/3/10/30: GNSS errors are correlated for a minute, so a longer mean only adds VIO drift). Default 2. */
   positionWindow_s: number;
   /** Re-origin distance: the local frame moves to the observer beyond it, metres (open in the paper). Default 10. */
   reoriginDistance_m: number;
@@ -74,10 +75,10 @@ export const PAPER_DEFAULTS: Readonly<PaperOptions> = Object.freeze({
   latency_s: 0.18,
   alignmentDistance_m: 5,
   distanceTolerance_m: 0.12,
-  azimuthWindow_s: 120,
+  azimuthWindow_s: 180,
   rtkThreshold_m: 0.03,
   hAccMin_m: HACC_MIN_M,
-  positionWindow_s: 10,
+  positionWindow_s: 2,
   reoriginDistance_m: 10,
   driftPct: 0.8,
   greenSamples: 10,
