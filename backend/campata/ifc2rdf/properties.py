@@ -190,12 +190,15 @@ def write_properties(ctx: GraphContext, element_ids: set[int], progress=None) ->
     add = ctx.writer.add
     cache: dict[int, list[tuple[str, str]]] = {}
 
-    def rows_of(definition) -> list[tuple[str, str]]:
+    def rows_of(definition, keep: bool = True) -> list[tuple[str, str]]:
+        # Rows are kept for sets shared by several elements (types, shared quantity sets); a set
+        # of one element (the common case in large models) is written and forgotten.
         key = definition.id()
         rows = cache.get(key)
         if rows is None:
             rows = _definition_rows(ctx, definition, row_cache)
-            cache[key] = rows
+            if keep:
+                cache[key] = rows
         return rows
 
     # Occurrence sets first, remembering their names to let them override the type's sets.
@@ -212,7 +215,7 @@ def write_properties(ctx: GraphContext, element_ids: set[int], progress=None) ->
         related = [o for o in rel.get_argument(4) or () if o.id() in element_ids]
         if not related:
             continue
-        rows = rows_of(definition)
+        rows = rows_of(definition, keep=len(related) > 1)
         for obj in related:
             own_sets.setdefault(obj.id(), set()).add(definition.get_argument(2) or "")
             subject = ctx.term(obj)
