@@ -339,6 +339,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=2, help="parallel simulations/replays (default 2, the machine's cores)")
     ap.add_argument("--floor-window-m", type=float, default=WINDOW_DISTANCE_M,
                     help="the floor oracle's window, metres walked (default: campata's 60)")
+    ap.add_argument("--keep-sessions", action="store_true",
+                    help="keep the session logs and replay outputs (about 20 MB per session) in --work-dir")
     ap.add_argument("--out", type=Path, default=OUT_DIR / "registration.json")
     ap.add_argument("--work-dir", type=Path, default=OUT_DIR / "registration-sessions")
     args = ap.parse_args(argv)
@@ -403,6 +405,10 @@ def main(argv: list[str] | None = None) -> int:
                 fig["replay_wall_s"] = rp["wall_s"]
                 fig["replay_summary"] = rp["stderr"].strip().splitlines()[-1] if rp["stderr"].strip() else ""
                 per[e].append(fig)
+        if not args.keep_sessions:
+            for s in seeds:
+                for f in (args.work_dir / f"{n}-{s}.jsonl", *(args.work_dir / f"{n}-{s}.{e}.jsonl" for e in ESTIMATORS)):
+                    f.unlink(missing_ok=True)
         figs = {e: _pool(v) for e, v in per.items() if v and e not in sc_err}
         for e in ESTIMATORS:
             if e in figs:
