@@ -13,7 +13,7 @@ by the benchmark beside its figures):
   errors are each N(0, hAcc^2 / 2). **vAcc** is the 1-sigma vertical error, 1.4-2.0 x hAcc.
   Simulated errors are consistent with the reported accuracies (except multipath lies).
 - **RTK fixed**: hAcc 14-25 mm, errors first-order Gauss-Markov per axis with a correlation time of
-  60 s (so averaging a minute of fixes barely helps: that is the receiver's floor).
+  60 s (averaging a minute of fixes lowers the error SD by only about 14 %: the receiver's floor).
 - **Under the deck** (viaduct): float (hAcc < 1 m) or single, hAcc 0.3-8.15 m with the paper's
   Table 3 mean 2.78 m and SD 2.06 m (Kumaraswamy marginal of a 15 s Gauss-Markov process), errors
   Gauss-Markov with a 20 s correlation time; float re-convergence (3 s) after the deck and RTK fixed
@@ -23,7 +23,8 @@ by the benchmark beside its figures):
 - **Latency**: fix arrival = GNSS epoch + 0.18 s (the paper's Delta T) +/- 10 ms, or per scenario
   exactly 0.18 s, or 0.5 s with 50 ms (1 sigma) jitter; fixes arrive in order; 0.2 % are lost.
 - **VIO**: drift 0.8 % of the distance walked as a translation (azimuth random walk, 500 m per rad^2)
-  plus a yaw random walk of 0.01 deg/sqrt(s): about 0.8 % of distance overall (the paper's h);
+  plus a yaw random walk of 0.01 deg/sqrt(s): about 0.8 % of distance overall (the paper's h;
+  0.77 % on average at the end of 6-minute walks);
   vertical drift 0.2 %; white frame noise 0.4 mm and 0.025 deg per axis; the XR frame is
   'local-floor' with an unknown yaw against North; tracking resets (scenario) restart the frame.
 - **Motion**: 0.5 m/s walks with smooth turns and natural stops, device at 1.45 m, hand sway and
