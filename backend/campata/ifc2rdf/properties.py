@@ -109,12 +109,12 @@ def _single_values(prop: ifcopenshell.entity_instance, cls: str) -> list[tuple[o
 
 
 class _RowCache:
-    """Formatted pieces reused across a conversion: predicates per name, values per property."""
+    """Formatted pieces reused across a conversion: predicates per property name, unit terms."""
 
     def __init__(self, fmt: _ValueFormatter):
         self.fmt = fmt
         self.predicates: dict[str, tuple[str, str, str]] = {}
-        self.values: dict[int, list[tuple[str, str | None]]] = {}
+        self.units: dict[str, str] = {}
 
     def predicate(self, name: str) -> tuple[str, str, str]:
         """(props predicate term, IRI-safe name, name literal) of a property name."""
@@ -128,16 +128,19 @@ class _RowCache:
             self.predicates[name] = found
         return found
 
-    def typed_values(self, key: int, values: list[tuple[object, str]]) -> list[tuple[str, str | None]]:
-        found = self.values.get(key)
-        if found is None:
-            found = []
-            for value, measure in values:
-                typed = self.fmt.typed(value, measure)
-                if typed is not None:
-                    term, unit_iri = typed
-                    found.append((term, iri(unit_iri) if unit_iri else None))
-            self.values[key] = found
+    def typed_values(self, values: list[tuple[object, str]]) -> list[tuple[str, str | None]]:
+        """(literal term, QUDT unit term or None) of each value; unit terms are formatted once."""
+        found = []
+        for value, measure in values:
+            typed = self.fmt.typed(value, measure)
+            if typed is not None:
+                term, unit_iri = typed
+                unit_term = None
+                if unit_iri:
+                    unit_term = self.units.get(unit_iri)
+                    if unit_term is None:
+                        unit_term = self.units[unit_iri] = iri(unit_iri)
+                found.append((term, unit_term))
         return found
 
 
@@ -153,20 +156,20 @@ def _definition_rows(ctx: GraphContext, definition, cache: _RowCache) -> list[tu
     rows: list[tuple[str, str]] = []
     set_literal = literal(set_name)
     if cls == "IfcPropertySet":
-        items = [(p, p.get_argument(0), _single_values(p, p.is_a())) for p in (arg(4) or ())]
+        items = [(p.get_argument(0), _single_values(p, p.is_a())) for p in (arg(4) or ())]
     elif cls == "IfcElementQuantity":
         items = []
         for q in arg(5) or ():
             measure = QUANTITY_MEASURES.get(q.is_a())
             if measure is None or len(q) < 4:
                 continue
-            items.append((q, q.get_argument(0), [(q.get_argument(3), measure)]))
+            items.append((q.get_argument(0), [(q.get_argument(3), measure)]))
     else:
         return rows
-    for entity, name, values in items:
+    for name, values in items:
         if not name or not values:
             continue
-        typed = cache.typed_values(entity.id(), values)
+        typed = cache.typed_values(values)
         if not typed:
             continue
         predicate, safe_name, name_literal = cache.predicate(name)
