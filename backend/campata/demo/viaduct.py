@@ -415,8 +415,8 @@ def _support(b: _Builder, index: int, x_m: float, is_abutment: bool) -> None:
 def write_viaduct(path: Path, *, spans: int = 9) -> Path:
     """Write the demo viaduct with ``spans`` spans of 25 m to ``path`` (IFC4X3_ADD2); returns path.
 
-    About 30 elements per span: 9 spans give a 225 m viaduct of ~270 elements; 650 spans give
-    ~20,000 elements and a ~30 MB file for benchmarks.
+    31 elements per span: 9 spans give a 225 m viaduct of 285 elements (0.35 MB); 650 spans give
+    20,156 elements in a 25 MB file, the large model of the benchmarks.
     """
     if spans < 1:
         raise ValueError("a viaduct needs at least one span")
