@@ -25,10 +25,9 @@ from campata.main import SERVICE_ROUTERS, create_app
 PUBLIC = {("GET", "/api/health")}
 """Routes that answer without a token (load balancers and container health checks)."""
 
-STRICTER = {("DELETE", "/api/images/{image_id}"): Role.MANAGER}
-"""Writes deliberately kept above the policy's inspector: deleting a photo removes inspection
-evidence from a scene, so the images service reserves it to managers (commit 10d7e76). Listed here
-so that the choice is visible and any other departure from the policy still fails."""
+STRICTER: dict[tuple[str, str], Role] = {}
+"""Writes deliberately kept above the policy's inspector, listed so that such a choice is visible and
+any other departure from the policy still fails. None today: photo deletion is an image write."""
 
 
 def _routes() -> list[tuple[str, APIRoute]]:

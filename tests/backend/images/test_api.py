@@ -364,16 +364,14 @@ def test_an_index_failure_after_the_graph_write_undoes_the_graph_and_the_lake(ap
     assert not platform.graph.ask(f"ASK {{ ?i a <{vocab.CAMPATA}Image> }}")
 
 
-def test_a_manager_deletes_a_photo_with_its_triples_rows_and_files(app_env, demo_data):
+def test_an_inspector_deletes_a_photo_with_its_triples_rows_and_files(app_env, demo_data):
     client, app, info, inspector, viewer = app_env
     platform = app.state.platform
-    settings = platform.settings
-    _, manager = create_user_with_token(settings, "mara", Role.MANAGER)
     before = platform.graph.triple_count(vocab.scene_iri(info["scene_id"]))
     img = upload(client, inspector, pier_photo(info, seed=9)[0]).json()
     assert platform.graph.triple_count(vocab.scene_iri(info["scene_id"])) > before
-    assert client.delete(f"/api/images/{img['id']}", headers=inspector).status_code == 403
-    assert client.delete(f"/api/images/{img['id']}", headers=bearer(manager)).status_code == 204
+    assert client.delete(f"/api/images/{img['id']}", headers=viewer).status_code == 403
+    assert client.delete(f"/api/images/{img['id']}", headers=inspector).status_code == 204
     assert platform.graph.triple_count(vocab.scene_iri(info["scene_id"])) == before
     assert list(platform.lake.list("images/")) == []
     assert client.get(f"/api/images/{img['id']}", headers=viewer).status_code == 404

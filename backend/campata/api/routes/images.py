@@ -11,7 +11,7 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse, StreamingResponse
 from pydantic import BaseModel
 
-from campata.api.deps import InspectorUser, ManagerUser, PlatformDep, ViewerUser
+from campata.api.deps import InspectorUser, PlatformDep, ViewerUser
 from campata.images import service as image_service
 from campata.images.placement import PlacementError
 from campata.images.store import ClaimTimeoutError, ImageRecord
@@ -228,6 +228,6 @@ def read_image_file(image_id: str, kind: FileKind, platform: PlatformDep, user: 
 
 
 @router.delete("/{image_id}", status_code=status.HTTP_204_NO_CONTENT)
-def delete_image(image_id: str, platform: PlatformDep, user: ManagerUser) -> Response:
+def delete_image(image_id: str, platform: PlatformDep, user: InspectorUser) -> Response:
     image_service.delete_image(platform, image_id)
     return Response(status_code=status.HTTP_204_NO_CONTENT)
