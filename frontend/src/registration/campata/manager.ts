@@ -46,6 +46,8 @@ export interface CampataOptions {
   driftFraction: number;
   /** Vertical VIO drift prior, fraction of distance walked. Default 0.003. */
   driftVerticalFraction: number;
+  /** Vertical weights fall off as if the vertical drift were this fraction of the distance walked since a fix. Default 0.003. */
+  verticalWindowFraction: number;
   /** Distance over which the drift direction wanders by one radian squared, metres. Default 500. */
   driftDirectionLength_m: number;
   /** VIO yaw random walk, degrees per sqrt(metre walked). Default 0.05. */
@@ -106,6 +108,7 @@ export const CAMPATA_DEFAULTS: Readonly<CampataOptions> = Object.freeze({
   windowMaxAge_s: 600,
   driftFraction: 0.008,
   driftVerticalFraction: 0.003,
+  verticalWindowFraction: 0.003,
   driftDirectionLength_m: 500,
   yawRandomWalk_deg_per_sqrt_m: 0.05,
   gnssCorrelation_s: 20,
@@ -531,7 +534,7 @@ export class CampataRegistration implements RegistrationEstimator {
       const varH = this.varianceH(f, last);
       // Vertical: the fix's vAcc, the wander of the vertical drift rate, and the bridges.
       const dsv = Math.abs(last.s - f.s);
-      const varV = f.vacc * f.vacc + (this.options.driftVerticalFraction ** 2 * dsv * dsv * dsv) / (3 * this.options.driftDirectionLength_m) + f.bridgeVar;
+      const varV = f.vacc * f.vacc + (this.options.verticalWindowFraction * dsv) ** 2 + f.bridgeVar;
       inp.ax[n] = f.a[0]!;
       inp.ay[n] = f.a[1]!;
       inp.az[n] = f.a[2]!;
