@@ -189,4 +189,4 @@ def register(app: typer.Typer) -> None:
         with _platform(Settings()) as platform:
             report = rebuild_index(platform)
             typer.echo(f"rebuilt the index: {report.scenes} scene(s), {report.models} model(s), "
-                       f"{report.element_boxes} element boxes")
+                       f"{report.element_boxes} element boxes, {report.images} photo(s)")

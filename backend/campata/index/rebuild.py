@@ -1,5 +1,5 @@
-"""Rebuilding the index from the stores that own the data: the scene graphs (catalogue) and the
-lake (element boxes). Jobs are kept; everything else in the index is replaced.
+"""Rebuilding the index from the stores that own the data: the scene graphs (catalogue and photos)
+and the lake (element boxes). Jobs are kept; everything else in the index is replaced.
 
 Models still in progress when the index was lost (``queued``/``parsing``) are queued again.
 """
@@ -25,9 +25,11 @@ class RebuildReport:
     models: int
     element_boxes: int
     requeued: int
+    images: int
 
 
 def rebuild_index(platform: Platform) -> RebuildReport:
+    from campata.images.service import rebuild_image_index
     from campata.services import catalogue
     from campata.services.models import IMPORT_JOB
 
@@ -52,4 +54,7 @@ def rebuild_index(platform: Platform) -> RebuildReport:
                     log.exception("element boxes of model %s unreadable", model.id)
                     continue
                 n_boxes += index.replace_element_boxes(model.id, boxes)
-    return RebuildReport(scenes=len(scenes), models=n_models, element_boxes=n_boxes, requeued=requeued)
+    # Photos last: their element links name the boxes rebuilt above.
+    n_images = rebuild_image_index(platform)
+    return RebuildReport(scenes=len(scenes), models=n_models, element_boxes=n_boxes, requeued=requeued,
+                         images=n_images)

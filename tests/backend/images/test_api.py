@@ -400,18 +400,19 @@ def test_a_retried_photo_keeps_the_objects_its_failed_attempt_left(app_env):
     assert client.get(retry["urls"]["web"], headers=viewer).status_code == 200
 
 
-def test_the_images_index_is_rebuilt_from_the_graph(app_env):
-    from campata.images import service as image_service
+def test_the_images_index_is_rebuilt_from_the_graph_with_the_rest_of_the_index(app_env):
+    from campata.index.rebuild import rebuild_index
 
     client, app, info, inspector, viewer = app_env
     platform = app.state.platform
     registered = upload(client, inspector, pier_photo(info, seed=14)[0]).json()
     inbox = upload(client, inspector, jpeg_bytes(size=(50, 40)), scene_id=info["empty_scene_id"]).json()
+    platform.index.clear_derived()
     with platform.index.write() as db:
         db.execute("DELETE FROM image_depicts")
         db.execute("DELETE FROM images")
     assert client.get("/api/images", headers=viewer).json()["count"] == 0
-    assert image_service.rebuild_image_index(platform) == 2
+    assert rebuild_index(platform).images == 2
     for before in (registered, inbox):
         after = client.get(f"/api/images/{before['id']}", headers=viewer).json()
         assert after == {k: v for k, v in before.items() if k != "created"}
