@@ -22,6 +22,8 @@ PYTHON_BENCHES = [
     "bench.image_ingest",
     "bench.element_linking",
     "bench.ntrip_relay",
+    "bench.graph_store_replace",
+    "bench.registration",
 ]
 NODE_BENCHES = [
     "scripts/bench-engine.ts",
@@ -40,7 +42,7 @@ def _run(cmd: list[str], cwd: Path) -> int:
 def main() -> int:
     failed = []
     for module in PYTHON_BENCHES:
-        if _run([sys.executable, "-m", module, *sys.argv[1:]], ROOT) != 0:
+        if _run([sys.executable, "-m", module], ROOT) != 0:
             failed.append(module)
     for script in NODE_BENCHES:
         if _run(["npx", "--no-install", "tsx", script], ROOT / "frontend") != 0:
