@@ -643,5 +643,42 @@ def auto_georeference(
     if geo is None:
         geo = georeference_from_geographic_operation(ifc_file)
     if geo is not None:
+        notes = consistency_notes(ifc_file, geo)
+        if notes:
+            details = dict(geo.details)
+            details["notes"] = list(details.get("notes", [])) + notes
+            geo = Georeference(geo.latitude_deg, geo.longitude_deg, geo.altitude_m, geo.azimuth_deg,
+                               geo.scale, geo.source, geo.crs, details)
         return geo
     return georeference_from_site(ifc_file)
+
+
+# Beyond these, a file's other georeferencing statements are reported as contradicting it.
+_CONSISTENT_AZIMUTH_DEG = 1.0
+_CONSISTENT_POSITION_M = 10.0
+
+
+def consistency_notes(ifc_file: ifcopenshell.file, geo: Georeference) -> list[str]:
+    """Warnings when the file's TrueNorth or IfcSite reference contradict the georeference
+    taken from its coordinate operation (which wins, in DESIGN.md's order)."""
+    from campata.geo.enu import distance_m
+
+    notes = []
+    context = _model_context(ifc_file)
+    if context is not None and getattr(context, "TrueNorth", None) is not None:
+        north = true_north_azimuth_deg(ifc_file)
+        diff = abs((north - geo.azimuth_deg + 180.0) % 360.0 - 180.0)
+        if diff > _CONSISTENT_AZIMUTH_DEG:
+            notes.append(
+                f"the file's TrueNorth puts model +Y at {north:.2f} deg, the map conversion at "
+                f"{geo.azimuth_deg:.2f} deg ({diff:.1f} deg apart); the map conversion is used"
+            )
+    site = georeference_from_site(ifc_file)
+    if site is not None:
+        gap = distance_m(site.origin[:2], geo.origin[:2])
+        if gap > _CONSISTENT_POSITION_M:
+            notes.append(
+                f"the IfcSite reference lies {gap:.0f} m from the map conversion's origin; "
+                "the map conversion is used"
+            )
+    return notes

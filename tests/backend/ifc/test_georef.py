@@ -326,3 +326,23 @@ def test_unknown_crs_names_resolve_to_nothing():
     from campata.ifc.georef import _pyproj_crs
 
     assert _pyproj_crs("") is None and _pyproj_crs("my local grid") is None
+
+
+def test_contradicting_true_north_and_site_reference_are_reported(tmp_path):
+    import ifcopenshell.util.geolocation
+
+    from campata.demo.viaduct import write_viaduct
+
+    path = write_viaduct(tmp_path / "v.ifc", spans=1)
+    f = ifcopenshell.open(str(path))
+    assert auto_georeference(f).details["notes"] == []  # the demo is consistent
+    context = [c for c in f.by_type("IfcGeometricRepresentationContext") if c.ContextType == "Model"][0]
+    context.TrueNorth = f.createIfcDirection((0.0, 1.0))  # north along +Y: azimuth 0, not 332
+    site = f.by_type("IfcSite")[0]
+    site.RefLatitude = ifcopenshell.util.geolocation.dd2dms(40.87019, use_us=True)  # ~111 m north
+    f.write(str(path))
+    g = auto_georeference(ifcopenshell.open(str(path)))
+    assert g.source == "map_conversion" and g.azimuth_deg == pytest.approx(332.0, abs=1e-3)
+    notes = " ".join(g.details["notes"])
+    assert "TrueNorth" in notes and "28.0 deg apart" in notes
+    assert "IfcSite reference lies 111 m" in notes
