@@ -150,8 +150,10 @@ interface WindowFix {
   /** Held back by the residual gate (a suspected lie), not merely after an outage. */
   suspect: boolean;
   robust: number;
-  /** Variance added by bridged resets since this fix, m^2. */
+  /** Horizontal (per axis) variance added by bridged resets and re-anchors since this fix, m^2. */
   bridgeVar: number;
+  /** The same, vertical, m^2. */
+  bridgeVarV: number;
   /** Level-frame VIO position at the epoch for the current latency (NaN when not in the track). */
   a: number[];
   /** Distance walked at the epoch, metres. */
@@ -323,6 +325,7 @@ export class CampataRegistration implements RegistrationEstimator {
     for (const f of this.window) {
       const lever = Math.hypot(f.a[0]! - here[0]!, f.a[1]! - here[1]!);
       f.bridgeVar += this.options.bridgeSigma_m ** 2 + (Number.isFinite(lever) ? (lever * this.options.bridgeYawSigma_deg * DEG) ** 2 : 0);
+      f.bridgeVarV += this.options.bridgeSigma_m ** 2;
     }
   }
 
@@ -370,6 +373,7 @@ export class CampataRegistration implements RegistrationEstimator {
       suspect: false,
       robust: 1,
       bridgeVar: 0,
+      bridgeVarV: 0,
       a: [Number.NaN, Number.NaN, Number.NaN],
       s: 0,
     };
@@ -466,10 +470,15 @@ export class CampataRegistration implements RegistrationEstimator {
     const firstPending = pend[pend.length - 1]!;
     // The older accepted fixes disagree with these by more than their drift explains: stop using them for translation.
     const shift = Math.hypot(mx - sol.tx, my - sol.ty);
+    // Vertical: the shift the held-back fixes imply for the height (often none: VIO keeps the height well).
+    const dzs = pend.map((f) => f.enu[2]! - f.a[2]! - sol.dz * (f.s - sol.sRef));
+    const shiftV = median(dzs) - sol.tz;
     for (const f of this.window) {
       if (f === firstPending) break;
-      if (f.state === 'accepted') f.bridgeVar += shift * shift;
-      else f.state = 'outlier';
+      if (f.state === 'accepted') {
+        f.bridgeVar += shift * shift;
+        f.bridgeVarV += shiftV * shiftV;
+      } else f.state = 'outlier';
     }
     for (const f of pend) f.state = 'accepted';
     this.onAccepted(pend[0]!);
@@ -534,7 +543,7 @@ export class CampataRegistration implements RegistrationEstimator {
       const varH = this.varianceH(f, last);
       // Vertical: the fix's vAcc, the wander of the vertical drift rate, and the bridges.
       const dsv = Math.abs(last.s - f.s);
-      const varV = f.vacc * f.vacc + (this.options.verticalWindowFraction * dsv) ** 2 + f.bridgeVar;
+      const varV = f.vacc * f.vacc + (this.options.verticalWindowFraction * dsv) ** 2 + f.bridgeVarV;
       inp.ax[n] = f.a[0]!;
       inp.ay[n] = f.a[1]!;
       inp.az[n] = f.a[2]!;
