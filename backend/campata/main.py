@@ -11,6 +11,7 @@ from contextlib import asynccontextmanager
 from importlib import import_module
 
 from fastapi import FastAPI
+from fastapi.responses import RedirectResponse
 
 from campata.config import Settings, check_secrets, get_settings
 
@@ -54,6 +55,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     install_error_handlers(app)
     app.include_router(import_module("campata.api.routes.health").router)
+
+    @app.get("/", include_in_schema=False)
+    def read_root() -> RedirectResponse:
+        """A person opening the platform's address lands on the API description."""
+        return RedirectResponse("/api/docs")
+
     for service, modules in SERVICE_ROUTERS.items():
         if settings.service_enabled(service):
             for module in modules:

@@ -98,6 +98,12 @@ def test_openapi_describes_the_platform_routes_and_schemas(api: Api) -> None:
     assert set(upload["schema"]["properties"]) >= {"file", "lat", "lon", "alt", "azimuth"}
 
 
+def test_the_platform_address_leads_a_person_to_the_api_description(api: Api) -> None:
+    r = api.client.get("/", follow_redirects=False)
+    assert r.status_code == 307 and r.headers["location"] == "/api/docs"
+    assert "swagger" in api.client.get("/api/docs").text.lower()
+
+
 def test_health_reports_every_store(any_api: Api) -> None:
     r = any_api.client.get("/api/health")
     assert r.status_code == 200
