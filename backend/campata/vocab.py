@@ -73,6 +73,16 @@ def image_iri(sha256: str) -> str:
 def user_iri(username: str) -> str:
     return f"urn:campata:user:{_safe(username)}"
 
+
+def inbox_graph_iri() -> str:
+    """The named graph of the platform-wide photo inbox: photos that belong to no scene yet (no
+    scene given and none near their position), until an inspector moves them into one.
+
+    >>> inbox_graph_iri()
+    'urn:campata:inbox'
+    """
+    return "urn:campata:inbox"
+
 # ---- IFC to RDF (added for the parser service) ---------------------------------------------------
 QUDT = "http://qudt.org/schema/qudt/"
 """QUDT schema: ``qudt:unit`` links a property value node to its QUDT unit IRI."""

@@ -1,9 +1,11 @@
-"""``campata import-images DIR --scene NAME``: bulk import of photos into a scene.
+"""``campata import-images DIR [--scene NAME]``: bulk import of photos into a scene.
 
 Every JPEG under DIR (recursively; .jpg .jpeg .jpe .jfif, any case) goes through the same ingest as
 ``POST /api/images``. Resumable: files whose SHA-256 is already stored are skipped without being
 read twice, so an interrupted import is finished by running the same command again. Prints a
-progress bar, then the registered, unregistered and rejected files with their reasons. A store that
+progress bar, then the registered, unregistered and rejected files with their reasons. Without
+``--scene`` each photo goes, as through the API without ``scene_id``, to the scene of the nearest
+model within 200 m of its position, else to the platform-wide inbox (counted as unregistered). A store that
 fails stops the import with exit code 1 (what was imported stays imported).
 """
 
@@ -40,7 +42,9 @@ def register(app: typer.Typer) -> None:
     def import_images(
         directory: Annotated[Path, typer.Argument(exists=True, file_okay=False, dir_okay=True, readable=True,
                                                   help="Folder of photos (searched recursively).")],
-        scene: Annotated[str, typer.Option("--scene", help="Scene name (created when missing).")],
+        scene: Annotated[str | None, typer.Option(
+            "--scene", help="Scene name (created when missing). Default: chosen per photo by proximity, "
+                            "else the inbox.")] = None,
         author: Annotated[str | None, typer.Option(help="Author recorded for the photos (default: your login).")] = None,
     ) -> None:
         """Import every JPEG under DIRECTORY into a scene, with its pose, placement and element links."""
@@ -60,9 +64,15 @@ def register(app: typer.Typer) -> None:
         photos = find_photos(directory)
         who = author or getpass.getuser()
         with _platform(Settings()) as platform:
-            target, created = scene_service.ensure_scene(platform, scene)
-            typer.echo(f"{'created' if created else 'using'} scene '{target.name}' ({target.id}); "
-                       f"{len(photos)} photo(s) under {directory}")
+            if scene is not None:
+                target, created = scene_service.ensure_scene(platform, scene)
+                target_id: str | None = target.id
+                typer.echo(f"{'created' if created else 'using'} scene '{target.name}' ({target.id}); "
+                           f"{len(photos)} photo(s) under {directory}")
+            else:
+                target_id = None
+                typer.echo(f"scene chosen per photo by proximity (else the inbox); {len(photos)} photo(s) "
+                           f"under {directory}")
             store = image_service.image_store(platform)
             known = store.known_hashes()
             counts: Counter[str] = Counter()
@@ -81,7 +91,7 @@ def register(app: typer.Typer) -> None:
                             continue
                         data = path.read_bytes()
                         outcome = image_service.ingest_image(platform, data, filename=path.name,
-                                                             scene_id=target.id, author=who)
+                                                             scene_id=target_id, author=who)
                         rec = outcome.record
                         known.add(rec.sha256)
                         if not outcome.created:
@@ -91,7 +101,8 @@ def register(app: typer.Typer) -> None:
                             rows.append(("registered", rel, f"{rec.pose['source']}, {len(rec.depicts)} element(s)"))
                         else:
                             counts["unregistered"] += 1
-                            rows.append(("unregistered", rel, rec.problem or ""))
+                            where = " (inbox)" if rec.scene_id is None else ""
+                            rows.append(("unregistered", rel, f"{rec.problem or ''}{where}"))
                     except ImageRejectedError as exc:
                         counts["rejected"] += 1
                         rows.append(("rejected", rel, f"{exc.reason}: {exc}"))

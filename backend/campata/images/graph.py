@@ -1,10 +1,12 @@
-"""A photo's metadata as triples in its scene's named graph.
+"""A photo's metadata as triples in its scene's named graph, or in the inbox graph
+(:func:`campata.vocab.inbox_graph_iri`) while it belongs to no scene.
 
 One image (IRI :func:`campata.vocab.image_iri`, from the SHA-256 of its bytes):
 
 - ``a campata:Image, prov:Entity``; file facts (``dcterms:format``, ``campata:byteSize``, pixel size,
   ``dcterms:title`` = the uploaded file name); the lake objects (``campata:original``,
-  ``campata:webImage``, ``campata:thumbnail``: lake URLs); ``campata:inScene``;
+  ``campata:webImage``, ``campata:thumbnail``: lake URLs); ``campata:inScene`` (absent for a photo
+  in the inbox, which has ``campata:inInbox`` to the inbox graph IRI instead);
 - every EXIF and XMP value as one JSON literal (``campata:metadata``, datatype ``rdf:JSON``), as the
   paper's platform stores them, and the camera intrinsics (``campata:intrinsicsData``);
 - capture time ``dcterms:created`` (xsd:dateTime), author ``dcterms:creator`` and
@@ -21,7 +23,8 @@ One image (IRI :func:`campata.vocab.image_iri`, from the SHA-256 of its bytes):
 
 Terms are serialised by pyoxigraph (N-Triples syntax), so every literal is escaped by the library.
 The whole set is written by one ``INSERT DATA`` (atomic in both graph stores) and removed, if the
-ingest must be undone, by the matching ``DELETE DATA``.
+ingest must be undone, by the matching ``DELETE DATA``. Moving a photo to another scene is one
+update (the old triples deleted, the new ones inserted), atomic in both stores as well.
 """
 
 from __future__ import annotations
@@ -80,7 +83,10 @@ def image_triples(
     add(C + "byteSize", _int(rec.size_bytes))
     add(C + "widthPx", _int(rec.width_px))
     add(C + "heightPx", _int(rec.height_px))
-    add(C + "inScene", _iri(vocab.scene_iri(rec.scene_id)))
+    if rec.scene_id is None:
+        add(C + "inInbox", _iri(vocab.inbox_graph_iri()))
+    else:
+        add(C + "inScene", _iri(vocab.scene_iri(rec.scene_id)))
     add(C + "original", _iri(urls["original"]))
     add(C + "webImage", _iri(urls["web"]))
     add(C + "thumbnail", _iri(urls["thumbnail"]))
@@ -147,19 +153,40 @@ def image_triples(
     return t
 
 
-def insert_data(scene_id: str, triples: list[str]) -> str:
-    return f"INSERT DATA {{ GRAPH {_iri(vocab.scene_iri(scene_id))} {{\n" + "\n".join(triples) + "\n} }"
+def graph_iri(scene_id: str | None) -> str:
+    """The named graph holding a photo: its scene's graph, or the inbox graph (``scene_id`` None)."""
+    return vocab.inbox_graph_iri() if scene_id is None else vocab.scene_iri(scene_id)
 
 
-def delete_data(scene_id: str, triples: list[str]) -> str:
-    return f"DELETE DATA {{ GRAPH {_iri(vocab.scene_iri(scene_id))} {{\n" + "\n".join(triples) + "\n} }"
+def insert_data(scene_id: str | None, triples: list[str]) -> str:
+    return f"INSERT DATA {{ GRAPH {_iri(graph_iri(scene_id))} {{\n" + "\n".join(triples) + "\n} }"
 
 
-def delete_image(scene_id: str, sha256: str) -> str:
+def delete_data(scene_id: str | None, triples: list[str]) -> str:
+    return f"DELETE DATA {{ GRAPH {_iri(graph_iri(scene_id))} {{\n" + "\n".join(triples) + "\n} }"
+
+
+def delete_image(scene_id: str | None, sha256: str) -> str:
     """SPARQL Update removing an image and its pose, point, placement and depiction nodes."""
     img = vocab.image_iri(sha256)
-    g = _iri(vocab.scene_iri(scene_id))
+    g = _iri(graph_iri(scene_id))
     return (
         f"DELETE {{ GRAPH {g} {{ ?s ?p ?o }} }} WHERE {{ GRAPH {g} {{ ?s ?p ?o"
         f" FILTER(?s = {_iri(img)} || STRSTARTS(STR(?s), {_lit(img + '#')})) }} }}"
+    )
+
+
+def move_image(old_scene_id: str | None, sha256: str, new_scene_id: str | None, triples: list[str]) -> str:
+    """One SPARQL Update (two operations, applied as one transaction by both stores) replacing an
+    image's triples in its old graph by ``triples`` in the new one."""
+    return delete_image(old_scene_id, sha256) + " ;\n" + insert_data(new_scene_id, triples)
+
+
+def metadata_query(scene_id: str | None, sha256: str) -> str:
+    """SELECT of the image's metadata JSON literal and lake URLs as stored at ingest."""
+    s = _iri(vocab.image_iri(sha256))
+    return (
+        f"SELECT ?metadata ?original ?web ?thumbnail WHERE {{ GRAPH {_iri(graph_iri(scene_id))} {{"
+        f" {s} {_iri(C + 'metadata')} ?metadata ; {_iri(C + 'original')} ?original ;"
+        f" {_iri(C + 'webImage')} ?web ; {_iri(C + 'thumbnail')} ?thumbnail }} }}"
     )

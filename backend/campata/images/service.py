@@ -9,12 +9,17 @@ Ingest order, and what a failure at each step leaves behind (nothing):
    uploads of the same bytes serialise on a claim in the index: the second waits and returns the
    record the first wrote;
 3. read the metadata and the pose; choose the scene (given, or the scene of the nearest model
-   within S_max = 200 m); compute the placement and the element links for every georeferenced model
-   of that scene within S_max;
+   within S_max = 200 m); a photo for which no scene can be chosen (no scene given, and no position or
+   no model within S_max) goes to the platform-wide inbox as "unregistered", never dropped. Compute
+   the placement and the element links for every georeferenced model of the scene within S_max;
 4. write the three lake objects (content-addressed keys, in parallel), then the graph (one INSERT DATA), then the
    index rows (one transaction). A failure removes what the earlier steps wrote (lake objects that
    cannot be removed because the lake is down are remembered and removed by a later ingest) and the
    error goes up: store failures become a retryable 503.
+
+:func:`move_image` puts a stored photo into another scene (or back into the inbox): placement and
+element links are computed again for the new scene's models, then the graph (one update replacing
+the photo's triples) and the index (one transaction) change; an index failure restores the graph.
 """
 
 from __future__ import annotations
@@ -24,9 +29,10 @@ import logging
 import math
 import threading
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from datetime import UTC, datetime
 from typing import TYPE_CHECKING
+from urllib.parse import unquote
 
 from campata import vocab
 from campata.images import graph as image_graph
@@ -35,7 +41,7 @@ from campata.images.placement import DEFAULT_QUAD_DISTANCE_M, PlacementError, mo
 from campata.images.pose import CameraPose, ImageMetadata, Intrinsics
 from campata.images.reader import read_metadata
 from campata.images.store import Depicted, ImageRecord, ImageStore
-from campata.images.validate import ImageRejectedError, make_renditions, open_jpeg
+from campata.images.validate import make_renditions, open_jpeg
 from campata.index import utc_now
 from campata.services.errors import NotFoundError
 from campata.stores.lake.base import LakeError
@@ -48,10 +54,6 @@ log = logging.getLogger(__name__)
 
 S_MAX_M = 200.0
 """Proximity radius for choosing the scene and the models a photo is placed against (paper: S_max)."""
-
-
-class SceneRequiredError(ImageRejectedError):
-    reason = "scene-required"
 
 
 class ImageNotFoundError(NotFoundError):
@@ -125,22 +127,50 @@ def _placed_models(platform: Platform, scene_id: str, pose: CameraPose) -> list[
     return out
 
 
-def _choose_scene(platform: Platform, scene_id: str | None, pose: CameraPose | None) -> str:
+NO_SCENE_NEARBY = (f"no model lies within {S_MAX_M:g} m of the photo's position and no scene was given: "
+                   "the photo waits in the inbox")
+"""Why a photo with a position is in the inbox (a photo without one keeps the reader's reason)."""
+
+
+def _choose_scene(platform: Platform, scene_id: str | None, pose: CameraPose | None) -> str | None:
+    """The given scene (which must exist), else the scene of the nearest model within S_max, else
+    None: the inbox."""
     if scene_id is not None:
         from campata.services.scenes import get_scene
 
         return get_scene(platform, scene_id).id
     if pose is None:
-        raise SceneRequiredError(
-            "the photo has no position, so no scene can be chosen for it: send scene_id to put it in "
-            "that scene's inbox"
-        )
+        return None
     near = platform.index.models_near(pose.latitude_deg, pose.longitude_deg, S_MAX_M, limit=1)
-    if not near:
-        raise SceneRequiredError(
-            f"no model lies within {S_MAX_M:g} m of the photo's position: send scene_id to choose its scene"
-        )
-    return near[0].model.scene_id
+    return near[0].model.scene_id if near else None
+
+
+MOVED_TO_INBOX = "moved to the inbox: the photo is in no scene"
+
+
+def _status(
+    scene_id: str | None, pose: CameraPose | None, pose_problem: str | None, inbox_reason: str = NO_SCENE_NEARBY
+) -> tuple[str, str | None]:
+    """(status, problem): registered when the photo has a position and a scene."""
+    if pose is None:
+        return "unregistered", pose_problem or "no position in the metadata"
+    if scene_id is None:
+        return "unregistered", inbox_reason
+    return "registered", None
+
+
+def _place(
+    platform: Platform, scene_id: str | None, pose: CameraPose | None, intrinsics: Intrinsics
+) -> tuple[dict | None, list[Depicted]]:
+    """The placement (None without an orientation) and the element links of a photo in a scene."""
+    if pose is None or pose.q_cameraToEnu is None:
+        return None, []
+    models = _placed_models(platform, scene_id, pose) if scene_id is not None else []
+    try:
+        placed = placement(pose, intrinsics, [(m.id, g) for m, g in models], DEFAULT_QUAD_DISTANCE_M)
+    except PlacementError:
+        placed = None
+    return placed, link_photo(platform, pose, intrinsics, models)
 
 
 def _iso(dt: datetime | None) -> tuple[str | None, float | None]:
@@ -188,19 +218,11 @@ def _prepare(
     scene = _choose_scene(platform, scene_id, pose)
     intrinsics = meta.intrinsics
     captured_at, captured_epoch = _iso(meta.captured_at)
-    depicts: list[Depicted] = []
-    placed = None
-    if pose is not None and pose.q_cameraToEnu is not None:
-        models = _placed_models(platform, scene, pose)
-        try:
-            placed = placement(pose, intrinsics, [(m.id, g) for m, g in models], DEFAULT_QUAD_DISTANCE_M)
-        except PlacementError:
-            placed = None
-        depicts = link_photo(platform, pose, intrinsics, models)
+    placed, depicts = _place(platform, scene, pose, intrinsics)
+    status, problem = _status(scene, pose, meta.pose_problem)
     keys = lake_keys(sha256)
     return ImageRecord(
-        sha256=sha256, scene_id=scene, status="registered" if pose is not None else "unregistered",
-        problem=meta.pose_problem, filename=filename, size_bytes=len(data), width_px=meta.width_px,
+        sha256=sha256, scene_id=scene, status=status, problem=problem, filename=filename, size_bytes=len(data), width_px=meta.width_px,
         height_px=meta.height_px, captured_at=captured_at, captured_epoch=captured_epoch,
         uploaded_at=utc_now(), author=author,
         lat=pose.latitude_deg if pose else None, lon=pose.longitude_deg if pose else None,
@@ -333,7 +355,7 @@ def placement_at(platform: Platform, rec: ImageRecord, distance_m: float) -> dic
     if not (math.isfinite(distance_m) and distance_m > 0):
         raise PlacementError("distance_m must be a positive number of metres")
     pose = pose_from_json(rec.pose)
-    models = _placed_models(platform, rec.scene_id, pose)
+    models = _placed_models(platform, rec.scene_id, pose) if rec.scene_id is not None else []
     return placement(pose, intrinsics_from_json(rec.intrinsics), [(m.id, g) for m, g in models], distance_m)
 
 
@@ -357,9 +379,52 @@ def delete_scene_images(platform: Platform, scene_id: str) -> int:
     return len(records)
 
 
+_move_lock = threading.Lock()
+"""Moves are rare: one at a time in this process, so two moves of one photo cannot interleave."""
+
+
+def move_image(platform: Platform, sha256: str, scene_id: str | None) -> ImageRecord:
+    """Put a stored photo into the scene ``scene_id`` (None: into the inbox), with its placement,
+    element links and status computed again for that scene's models. All-or-nothing."""
+    import json
+
+    from campata.services.scenes import get_scene
+
+    store = image_store(platform)
+    with _move_lock:
+        old = store.get(sha256)
+        if old is None:
+            raise ImageNotFoundError(sha256)
+        target = get_scene(platform, scene_id).id if scene_id is not None else None
+        pose = pose_from_json(old.pose) if old.pose is not None else None
+        placed, depicts = _place(platform, target, pose, intrinsics_from_json(old.intrinsics))
+        # The reader's reason is kept for a photo without position; a position makes it registered
+        # once in a scene.
+        status, problem = _status(target, pose, old.problem, MOVED_TO_INBOX)
+        new = replace(old, scene_id=target, status=status, problem=problem, placement=placed, depicts=depicts)
+        rows = platform.graph.select(image_graph.metadata_query(old.scene_id, sha256))
+        if not rows:
+            raise ImageNotFoundError(sha256)
+        row = rows[0]
+        metadata = json.loads(str(row["metadata"]))
+        urls = {k: str(row[k]) for k in ("original", "web", "thumbnail")}
+        author_iri = vocab.user_iri(old.author) if old.author else None
+        new_triples = image_graph.image_triples(new, metadata=metadata, urls=urls, author_iri=author_iri)
+        platform.graph.update(image_graph.move_image(old.scene_id, sha256, target, new_triples))
+        try:
+            store.move(new)
+        except BaseException:
+            old_triples = image_graph.image_triples(old, metadata=metadata, urls=urls, author_iri=author_iri)
+            platform.graph.update(image_graph.move_image(target, sha256, old.scene_id, old_triples))
+            raise
+    moved = store.get(sha256)
+    assert moved is not None
+    return moved
+
+
 def rebuild_image_index(platform: Platform) -> int:
-    """Rebuild the images' index tables from the scene graphs (the record of truth) and return how
-    many photos were indexed. Lake keys follow from the hashes (:func:`lake_keys`)."""
+    """Rebuild the images' index tables from the scene graphs and the inbox graph (the record of
+    truth) and return how many photos were indexed. Lake keys follow from the hashes (:func:`lake_keys`)."""
     import json
 
     c = vocab.CAMPATA
@@ -367,9 +432,10 @@ def rebuild_image_index(platform: Platform) -> int:
         vocab.sparql_prefixes()
         + """SELECT ?img ?sha ?scene ?status ?problem ?title ?size ?w ?h ?created ?submitted ?creator ?intr
                     ?pose ?placement WHERE {
-          ?img a campata:Image ; campata:sha256 ?sha ; campata:inScene ?scene ; campata:registrationStatus ?status ;
+          ?img a campata:Image ; campata:sha256 ?sha ; campata:registrationStatus ?status ;
                dcterms:title ?title ; campata:byteSize ?size ; campata:widthPx ?w ; campata:heightPx ?h ;
                dcterms:dateSubmitted ?submitted ; campata:intrinsicsData ?intr .
+          OPTIONAL { ?img campata:inScene ?scene }
           OPTIONAL { ?img campata:registrationProblem ?problem }
           OPTIONAL { ?img dcterms:created ?created }
           OPTIONAL { ?img dcterms:creator ?creator }
@@ -409,7 +475,8 @@ def rebuild_image_index(platform: Platform) -> int:
             if r.get("created") else (None, None)
         keys = lake_keys(sha)
         rec = ImageRecord(
-            sha256=sha, scene_id=str(r["scene"])[len(scene_prefix):], status=str(r["status"]),
+            sha256=sha, scene_id=unquote(str(r["scene"])[len(scene_prefix):]) if r.get("scene") else None,
+            status=str(r["status"]),
             problem=str(r["problem"]) if r.get("problem") else None, filename=str(r["title"]),
             size_bytes=int(r["size"]), width_px=int(r["w"]), height_px=int(r["h"]), captured_at=created,
             captured_epoch=epoch, uploaded_at=_iso(datetime.fromisoformat(str(r["submitted"]).replace("Z", "+00:00")))[0],

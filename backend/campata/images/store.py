@@ -3,7 +3,8 @@
 Derived data for fast queries (by scene, element, time range, bounding box); the scene graphs hold
 the same facts as the record of truth. ``image_claims`` serialises concurrent ingests of the same
 bytes across threads and processes; ``image_orphans`` remembers lake objects a failed ingest could
-not remove (the lake was down), so a later ingest removes them.
+not remove (the lake was down), so a later ingest removes them. A photo in the platform-wide inbox
+(no scene yet) has ``scene_id`` NULL.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from campata.index import Index
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS images (
     sha256        TEXT PRIMARY KEY,
-    scene_id      TEXT NOT NULL,
+    scene_id      TEXT,                   -- NULL: in the platform-wide inbox
     status        TEXT NOT NULL,          -- registered | unregistered
     problem       TEXT,                   -- why unregistered
     filename      TEXT NOT NULL,
@@ -86,7 +87,8 @@ class Depicted:
 @dataclass(frozen=True)
 class ImageRecord:
     sha256: str
-    scene_id: str
+    scene_id: str | None
+    """None while the photo waits in the platform-wide inbox."""
     status: str
     problem: str | None
     filename: str
@@ -141,7 +143,24 @@ class ImageStore:
     def __init__(self, index: Index):
         self.index = index
         # An autocommit connection: each CREATE ... IF NOT EXISTS commits on its own.
-        index.read().executescript(SCHEMA)
+        db = index.read()
+        db.executescript(SCHEMA)
+        if any(r[1] == "scene_id" and r[3] for r in db.execute("PRAGMA table_info(images)")):
+            self._allow_inbox_rows()
+
+    def _allow_inbox_rows(self) -> None:
+        """Tables created before the inbox had ``scene_id NOT NULL``: copy them into the current
+        schema (SQLite cannot drop a NOT NULL constraint in place), in one transaction."""
+        with self.index.write() as db:
+            db.execute("ALTER TABLE images RENAME TO images_before_inbox")
+            db.execute("DROP INDEX IF EXISTS images_by_scene")
+            db.execute("DROP INDEX IF EXISTS images_by_time")
+            db.execute("DROP INDEX IF EXISTS images_by_lat")
+            for statement in SCHEMA.split(";"):
+                if "images (" in statement or "ON images" in statement:
+                    db.execute(statement)
+            db.execute(f"INSERT INTO images ({_COLUMNS}) SELECT {_COLUMNS} FROM images_before_inbox")
+            db.execute("DROP TABLE images_before_inbox")
 
     # ---- records -------------------------------------------------------------------------------
     def get(self, sha256: str) -> ImageRecord | None:
@@ -190,10 +209,29 @@ class ImageStore:
             db.execute("DELETE FROM image_depicts WHERE sha256 = ?", (sha256,))
             db.execute("DELETE FROM images WHERE sha256 = ?", (sha256,))
 
+    def move(self, rec: ImageRecord) -> None:
+        """One transaction: the photo's scene, status, placement and element links replaced by
+        those of ``rec`` (the same photo in another scene, or in the inbox)."""
+        with self.index.write() as db:
+            changed = db.execute(
+                "UPDATE images SET scene_id = ?, status = ?, problem = ?, placement_json = ? WHERE sha256 = ?",
+                (rec.scene_id, rec.status, rec.problem,
+                 None if rec.placement is None else json.dumps(rec.placement), rec.sha256),
+            ).rowcount
+            if changed != 1:
+                raise LookupError(f"no image {rec.sha256} in the index")
+            db.execute("DELETE FROM image_depicts WHERE sha256 = ?", (rec.sha256,))
+            db.executemany(
+                "INSERT INTO image_depicts VALUES (?,?,?,?,?,?,?,?,?)",
+                [(rec.sha256, d.model_id, d.global_id, d.ifc_class, d.name, d.score, d.coverage, d.visibility,
+                  d.distance_m) for d in rec.depicts],
+            )
+
     def query(
         self,
         *,
         scene_id: str | None = None,
+        inbox: bool | None = None,
         global_id: str | None = None,
         time_from_epoch: float | None = None,
         time_to_epoch: float | None = None,
@@ -203,11 +241,14 @@ class ImageStore:
         offset: int = 0,
     ) -> tuple[list[ImageRecord], int]:
         """Records matching every given filter, newest capture first, and the total count.
-        ``bbox`` is (min_lon, min_lat, max_lon, max_lat) in degrees."""
+        ``bbox`` is (min_lon, min_lat, max_lon, max_lat) in degrees; ``inbox`` True keeps the photos
+        of the inbox only (no scene), False those in a scene only."""
         where, args = [], []
         if scene_id is not None:
             where.append("i.scene_id = ?")
             args.append(scene_id)
+        if inbox is not None:
+            where.append("i.scene_id IS NULL" if inbox else "i.scene_id IS NOT NULL")
         if global_id is not None:
             where.append("i.sha256 IN (SELECT sha256 FROM image_depicts WHERE global_id = ?)")
             args.append(global_id)

@@ -242,12 +242,6 @@ def test_a_photo_without_position_goes_to_the_scene_inbox_as_unregistered(app_en
     assert [i["id"] for i in inbox["data"]] == [img["id"]]
 
 
-def test_a_photo_without_position_and_without_scene_is_refused_with_the_reason(app_env):
-    client, app, info, inspector, viewer = app_env
-    answer = upload(client, inspector, jpeg_bytes(size=(40, 30)))
-    assert answer.status_code == 422 and answer.json()["reason"] == "scene-required"
-
-
 @pytest.mark.parametrize(
     ("name", "exif", "problem"),
     [

@@ -72,3 +72,32 @@ def test_an_import_stopped_by_a_store_failure_resumes_where_it_stopped(env, tmp_
     second = CliRunner().invoke(app, ["import-images", str(photos), "--scene", "Volto Santo"])
     assert second.exit_code == 0, second.output
     assert "registered 2, unregistered 0, rejected 0, already imported 1" in second.output
+
+
+def test_import_images_without_a_scene_puts_photos_by_proximity_or_in_the_inbox(env, tmp_path):
+    from .test_inbox import far_photo
+
+    photos = tmp_path / "photos"
+    photos.mkdir()
+    (photos / "pier.jpg").write_bytes(pier_photo(env, seed=60)[0])
+    (photos / "no-gps.jpg").write_bytes(jpeg_bytes(size=(30, 20)))
+    (photos / "far.jpg").write_bytes(far_photo(seed=61))
+    result = CliRunner().invoke(app, ["import-images", str(photos), "--author", "ines"])
+    assert result.exit_code == 0, result.output
+    out = result.output
+    assert "registered 1, unregistered 2, rejected 0, already imported 0" in out
+    assert "no-gps.jpg: no position in the metadata (inbox)" in out
+    assert "far.jpg: no model lies within 200 m" in out
+
+    from campata.config import Settings
+    from campata.images import service as image_service
+    from campata.platform import open_platform
+
+    platform = open_platform(Settings(), start_jobs=False)
+    try:
+        records, _ = image_service.list_images(platform, inbox=True)
+        assert sorted(r.filename for r in records) == ["far.jpg", "no-gps.jpg"]
+        in_scene, _ = image_service.list_images(platform, scene_id=env["scene_id"])
+        assert [r.filename for r in in_scene] == ["pier.jpg"]
+    finally:
+        platform.close()

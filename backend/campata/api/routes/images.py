@@ -1,5 +1,10 @@
-"""Images: upload a photo with its pose (inspector); list photos by scene, element, time range and
-bounding box, read one photo's pose, placement, depicted elements and files (viewer)."""
+"""Images: upload a photo with its pose, move a photo to another scene or out of the inbox, delete
+a photo (inspector); list photos by scene, inbox, element, time range and bounding box, read one
+photo's pose, placement, depicted elements and files (viewer).
+
+A photo for which no scene can be chosen (no ``scene_id`` sent, and no position or no model within
+200 m of it) is stored anyway, as "unregistered", in the platform-wide inbox: its ``scene_id`` is
+null and ``GET /api/images?inbox=true`` lists it until ``PATCH /api/images/{id}`` puts it in a scene."""
 
 from __future__ import annotations
 
@@ -9,7 +14,7 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Query, Request, Response, status
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse, StreamingResponse
-from pydantic import BaseModel
+from pydantic import BaseModel, Field
 
 from campata.api.deps import InspectorUser, PlatformDep, ViewerUser
 from campata.images import service as image_service
@@ -39,7 +44,8 @@ class DepictedPublic(BaseModel):
 class ImagePublic(BaseModel):
     id: str
     """The SHA-256 of the original bytes."""
-    scene_id: str
+    scene_id: str | None
+    """None while the photo is in the platform-wide inbox."""
     status: Literal["registered", "unregistered"]
     problem: str | None
     filename: str
@@ -66,6 +72,11 @@ class ImageUploadPublic(ImagePublic):
 class ImagesPublic(BaseModel):
     data: list[ImagePublic]
     count: int
+
+
+class ImageMove(BaseModel):
+    scene_id: str | None = Field(min_length=1)
+    """The scene to put the photo in; null puts it back into the inbox."""
 
 
 def _urls(platform, rec: ImageRecord) -> dict[str, str]:
@@ -102,7 +113,8 @@ _UPLOAD_FORM = {
                         "file": {"type": "string", "format": "binary", "description": "The JPEG photo."},
                         "scene_id": {"type": "string",
                                      "description": "Scene to put it in (default: the scene of the nearest model "
-                                                    "within 200 m of the photo's position)."},
+                                                    "within 200 m of the photo's position; without position or "
+                                                    "without a model that near, the platform-wide inbox)."},
                     },
                 }
             }
@@ -117,7 +129,8 @@ _UPLOAD_FORM = {
     openapi_extra=_UPLOAD_FORM,
     responses={200: {"description": "The same bytes were stored before: the existing record."},
                413: {"description": "Over the byte or pixel limit."}, 415: {"description": "Not a JPEG."},
-               422: {"description": "A truncated or corrupt JPEG, or no scene can be chosen."},
+               404: {"description": "The scene_id sent names no scene."},
+               422: {"description": "A truncated or corrupt JPEG."},
                503: {"description": "A store is unavailable; nothing was stored, retry."}},
 )
 async def create_image(request: Request, response: Response, platform: PlatformDep,
@@ -167,6 +180,9 @@ def read_images(
     platform: PlatformDep,
     user: ViewerUser,
     scene_id: str | None = None,
+    inbox: Annotated[bool | None, Query(
+        description="true: only the photos of the platform-wide inbox (in no scene: no scene was given and "
+                    "none could be chosen from their position); false: only photos in a scene.")] = None,
     element: Annotated[str | None, Query(description="IFC GlobalId of an element the photos depict.")] = None,
     time_from: Annotated[datetime | None, Query(alias="from", description="Captured at or after (ISO 8601).")] = None,
     time_to: Annotated[datetime | None, Query(alias="to", description="Captured at or before (ISO 8601).")] = None,
@@ -175,6 +191,9 @@ def read_images(
     limit: Annotated[int, Query(ge=1, le=1000)] = 100,
     offset: Annotated[int, Query(ge=0)] = 0,
 ) -> ImagesPublic:
+    if inbox and scene_id is not None:
+        return JSONResponse({"detail": "inbox=true lists the photos in no scene: do not send scene_id with it"},
+                            status_code=422)
     box = None
     if bbox is not None:
         try:
@@ -188,7 +207,7 @@ def read_images(
             )
         box = (parts[0], parts[1], parts[2], parts[3])
     records, total = image_service.list_images(
-        platform, scene_id=scene_id, global_id=element, time_from_epoch=_epoch(time_from),
+        platform, scene_id=scene_id, inbox=inbox, global_id=element, time_from_epoch=_epoch(time_from),
         time_to_epoch=_epoch(time_to), bbox=box, status=status_, limit=limit, offset=offset,
     )
     return ImagesPublic(data=[ImagePublic(**_public(platform, r, full=False)) for r in records], count=total)
@@ -225,6 +244,20 @@ def read_image_file(image_id: str, kind: FileKind, platform: PlatformDep, user: 
     if kind == "original":
         headers["Content-Disposition"] = f'inline; filename="{rec.sha256[:16]}.jpg"'
     return StreamingResponse(iter_stream(stream), media_type="image/jpeg", headers=headers)
+
+
+@router.patch(
+    "/{image_id}",
+    responses={404: {"description": "No such photo, or no such scene."},
+               503: {"description": "A store is unavailable; nothing changed, retry."}},
+)
+def move_image(image_id: str, body: ImageMove, platform: PlatformDep, user: InspectorUser) -> ImagePublic:
+    """Move a photo from the inbox (or from its scene) into a scene, or back into the inbox
+    (``scene_id`` null). Its placement and element links are computed again for the georeferenced
+    models of the new scene within 200 m, and its status follows: registered when it has a position
+    and a scene. All-or-nothing across the graph and the index."""
+    rec = image_service.move_image(platform, image_id, body.scene_id)
+    return ImagePublic(**_public(platform, rec))
 
 
 @router.delete("/{image_id}", status_code=status.HTTP_204_NO_CONTENT)
