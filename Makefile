@@ -55,7 +55,7 @@ test-backend: install-python
 	$(PY) -m pytest -c tests/pytest.ini --rootdir . -q tests/backend --doctest-modules backend/campata
 
 test-frontend: install-frontend
-	cd $(NPM_DIR) && npx tsc --noEmit && npx vitest run
+	cd $(NPM_DIR) && npx tsc --noEmit && npx vite build --logLevel warn && npx vitest run
 
 test-e2e: install-frontend install-python
 	cd $(NPM_DIR) && npx playwright test
