@@ -168,12 +168,20 @@ const HW = new Float64Array(NP * NP);
 const BN = new Float64Array(NP);
 const EN = new Float64Array(NP);
 
-function accumulate(w: number, r: number): void {
-  for (let a = 0; a < NP; a++) {
-    const ea = EN[a]!;
-    if (ea === 0) continue;
-    BN[a] = BN[a]! + w * ea * r;
-    for (let b = 0; b < NP; b++) HN[a * NP + b] = HN[a * NP + b]! + w * ea * EN[b]!;
+/** Non-zero Jacobian columns of an east row (yaw, tx, D_e, D_old_e) and of a north row (yaw, ty, D_n, D_old_n). */
+const IX = [0, 1, 3, 5];
+const IY = [0, 2, 4, 6];
+
+/** H += w e e^T and b += w e r for a Jacobian row e whose non-zero columns are `idx` (values in EN). */
+function accumulate(idx: readonly number[], w: number, r: number): void {
+  for (let a = 0; a < 4; a++) {
+    const ia = idx[a]!;
+    const wa = w * EN[ia]!;
+    BN[ia] = BN[ia]! + wa * r;
+    for (let b = 0; b < 4; b++) {
+      const ib = idx[b]!;
+      HN[ia * NP + ib] = HN[ia * NP + ib]! + wa * EN[ib]!;
+    }
   }
 }
 
@@ -204,9 +212,9 @@ export function solveAlignmentDrift(inp: DriftInput, start: Alignment, priorDrif
       const ry = gy[i]! - (by + x[2]! + x[4]! * si + x[6]! * so);
       // Jacobian rows of the model: x: [-by, 1, 0, si, 0, so, 0], y: [bx, 0, 1, 0, si, 0, so].
       EN[0] = -by; EN[1] = 1; EN[2] = 0; EN[3] = si; EN[4] = 0; EN[5] = so; EN[6] = 0;
-      accumulate(w, rx);
+      accumulate(IX, w, rx);
       EN[0] = bx; EN[1] = 0; EN[2] = 1; EN[3] = 0; EN[4] = si; EN[5] = 0; EN[6] = so;
-      accumulate(w, ry);
+      accumulate(IY, w, ry);
     }
     for (let k = 3; k < NP; k++) {
       HN[k * NP + k] = HN[k * NP + k]! + pH;
