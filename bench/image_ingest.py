@@ -1,13 +1,17 @@
 """Image-ingest benchmark: 4-megapixel JPEGs end to end through the API on the embedded default.
 
-Target (issue 5): at least 20 photos per second on this 2-core machine. A real server (uvicorn
-serving ``campata.main:create_app`` on loopback, embedded pyoxigraph store, filesystem lake) holds
+Target (issue 5): at least 20 photos per second on this 2-core machine. A real server (``campata
+serve`` itself on loopback, as deployed: one uvicorn process whose thread pool runs the ingests, so
+both cores work while Pillow and the stores release the GIL; embedded pyoxigraph store, filesystem
+lake) holds
 the demo viaduct (9 spans, about 270 elements) in its scene; a client uploads distinct 2309 x 1732
 photos (crops of a real 12 MP drone photo from the shared samples, or generated when absent), each
 with a Campata pose beside the viaduct looking at it, so every upload runs the full ingest:
 validation, pose reading, web copy and thumbnail, placement, element linking, lake, graph and index.
 The client keeps ``--concurrency`` uploads in flight; wall time gives photos per second and each
-request's time (upload to answer) the latency percentiles.
+request's time (upload to answer) the latency percentiles. The CPU time of the server and of the
+client, and the load average before and after, are printed with the figures: the machine is shared,
+and a throughput below the CPU-time bound means other work held the cores.
 
 Run: ``.venv/bin/python -m bench.image_ingest [--photos N] [--concurrency C]``; prints the figures
 and writes ``bench/out/image_ingest.json``.
@@ -151,9 +155,9 @@ def main() -> None:
         port = _free_port()
         env = {**os.environ, "CAMPATA_DATA_DIR": str(data_dir), "CAMPATA_MODE": "local"}
         server = subprocess.Popen(
-            [sys.executable, "-m", "uvicorn", "--factory", "campata.main:create_app", "--host", "127.0.0.1",
-             "--port", str(port), "--log-level", "warning"],
-            env=env, cwd=tmp,
+            [sys.executable, "-c", "from campata.cli import app; app()", "serve", "--host", "127.0.0.1",
+             "--port", str(port)],
+            env=env, cwd=tmp, stdout=subprocess.DEVNULL,
         )
         base = f"http://127.0.0.1:{port}"
         try:
@@ -183,12 +187,15 @@ def main() -> None:
                     if answer.status_code == 201:
                         links.append(len(answer.json()["depicts"]))
 
+                load_before = os.getloadavg()[0]
                 cpu0 = _cpu_s(server.pid)
+                client0 = time.process_time()
                 started = time.perf_counter()
                 with ThreadPoolExecutor(args.concurrency) as pool:
                     list(pool.map(send, photos[1:]))
                 wall = time.perf_counter() - started
                 server_cpu_s = _cpu_s(server.pid) - cpu0
+                client_cpu_s = time.process_time() - client0
         finally:
             server.terminate()
             try:
@@ -211,11 +218,14 @@ def main() -> None:
         "latency_p95_ms": 1000 * percentile(latencies, 0.95),
         "latency_max_ms": 1000 * max(latencies),
         "server_cpu_ms_per_photo": 1000 * server_cpu_s / n,
+        "server_cores_busy": server_cpu_s / wall,
+        "client_cpu_ms_per_photo": 1000 * client_cpu_s / n,
         "cpu_bound_ceiling_photos_per_s_2_cores": 2 * n / server_cpu_s,
         "elements_linked_per_photo_mean": statistics.fmean(links) if links else 0.0,
         "target_photos_per_s": TARGET_PHOTOS_PER_S,
         "meets_target": n / wall >= TARGET_PHOTOS_PER_S,
-        "machine": {"cpu_count": os.cpu_count(), "load_avg_1m": os.getloadavg()[0]},
+        "machine": {"cpu_count": os.cpu_count(), "load_avg_1m_before": load_before,
+                    "load_avg_1m": os.getloadavg()[0]},
     }
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(json.dumps(result, indent=2) + "\n")
@@ -225,9 +235,11 @@ def main() -> None:
           f"   p95 {result['latency_p95_ms']:.0f} ms   max {result['latency_max_ms']:.0f} ms"
           f"   (target >= {TARGET_PHOTOS_PER_S:g}/s: {'met' if result['meets_target'] else 'NOT met'})")
     print(f"  created {ok}/{n}; elements linked per photo: {result['elements_linked_per_photo_mean']:.1f}")
-    print(f"  server CPU {result['server_cpu_ms_per_photo']:.0f} ms per photo: on two otherwise idle cores at most"
-          f" {result['cpu_bound_ceiling_photos_per_s_2_cores']:.0f} photos/s (a bound derived from CPU time)")
-    print(f"  load average at the end: {result['machine']['load_avg_1m']:.2f} on {result['machine']['cpu_count']} cores")
+    print(f"  server CPU {result['server_cpu_ms_per_photo']:.0f} ms per photo ({result['server_cores_busy']:.2f} cores"
+          f" busy): on two otherwise idle cores at most {result['cpu_bound_ceiling_photos_per_s_2_cores']:.0f}"
+          f" photos/s (a bound derived from CPU time); client CPU {result['client_cpu_ms_per_photo']:.0f} ms per photo")
+    print(f"  load average (1 min) before {load_before:.2f}, at the end {result['machine']['load_avg_1m']:.2f}"
+          f" on {result['machine']['cpu_count']} cores")
     print(f"  written to {OUT}")
 
 

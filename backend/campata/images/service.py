@@ -114,10 +114,17 @@ def _georef(model: ModelRecord):
     return None if not model.georeference else georef_from_dict(model.georeference)
 
 
-def _placed_models(platform: Platform, scene_id: str, pose: CameraPose) -> list[tuple[ModelRecord, object]]:
+def _nearby(platform: Platform, pose: CameraPose) -> list:
+    """Models within S_max of the camera, nearest first (:meth:`campata.index.Index.models_near`)."""
+    return platform.index.models_near(pose.latitude_deg, pose.longitude_deg, S_MAX_M)
+
+
+def _placed_models(
+    platform: Platform, scene_id: str, pose: CameraPose, nearby: list | None = None
+) -> list[tuple[ModelRecord, object]]:
     """Georeferenced models of the scene within S_max of the camera, nearest first."""
     out = []
-    for near in platform.index.models_near(pose.latitude_deg, pose.longitude_deg, S_MAX_M):
+    for near in _nearby(platform, pose) if nearby is None else nearby:
         model = near.model
         if model.scene_id != scene_id or model.status != "ready":
             continue
@@ -132,17 +139,14 @@ NO_SCENE_NEARBY = (f"no model lies within {S_MAX_M:g} m of the photo's position 
 """Why a photo with a position is in the inbox (a photo without one keeps the reader's reason)."""
 
 
-def _choose_scene(platform: Platform, scene_id: str | None, pose: CameraPose | None) -> str | None:
-    """The given scene (which must exist), else the scene of the nearest model within S_max, else
-    None: the inbox."""
+def _choose_scene(platform: Platform, scene_id: str | None, nearby: list | None) -> str | None:
+    """The given scene (which must exist), else the scene of the nearest model within S_max
+    (``nearby``: :func:`_nearby`, None without a position), else None: the inbox."""
     if scene_id is not None:
         from campata.services.scenes import get_scene
 
         return get_scene(platform, scene_id).id
-    if pose is None:
-        return None
-    near = platform.index.models_near(pose.latitude_deg, pose.longitude_deg, S_MAX_M, limit=1)
-    return near[0].model.scene_id if near else None
+    return nearby[0].model.scene_id if nearby else None
 
 
 MOVED_TO_INBOX = "moved to the inbox: the photo is in no scene"
@@ -160,12 +164,13 @@ def _status(
 
 
 def _place(
-    platform: Platform, scene_id: str | None, pose: CameraPose | None, intrinsics: Intrinsics
+    platform: Platform, scene_id: str | None, pose: CameraPose | None, intrinsics: Intrinsics,
+    nearby: list | None = None,
 ) -> tuple[dict | None, list[Depicted]]:
     """The placement (None without an orientation) and the element links of a photo in a scene."""
     if pose is None or pose.q_cameraToEnu is None:
         return None, []
-    models = _placed_models(platform, scene_id, pose) if scene_id is not None else []
+    models = _placed_models(platform, scene_id, pose, nearby) if scene_id is not None else []
     try:
         placed = placement(pose, intrinsics, [(m.id, g) for m, g in models], DEFAULT_QUAD_DISTANCE_M)
     except PlacementError:
@@ -215,10 +220,11 @@ def _prepare(
     author: str | None,
 ) -> ImageRecord:
     pose = meta.pose
-    scene = _choose_scene(platform, scene_id, pose)
+    nearby = _nearby(platform, pose) if pose is not None else None
+    scene = _choose_scene(platform, scene_id, nearby)
     intrinsics = meta.intrinsics
     captured_at, captured_epoch = _iso(meta.captured_at)
-    placed, depicts = _place(platform, scene, pose, intrinsics)
+    placed, depicts = _place(platform, scene, pose, intrinsics, nearby)
     status, problem = _status(scene, pose, meta.pose_problem)
     keys = lake_keys(sha256)
     return ImageRecord(
@@ -269,11 +275,14 @@ def ingest_image(
     filename: str = "photo.jpg",
     scene_id: str | None = None,
     author: str | None = None,
+    sha256: str | None = None,
 ) -> IngestOutcome:
-    """Validate, register and store one photo (module docstring). All-or-nothing."""
+    """Validate, register and store one photo (module docstring). All-or-nothing. ``sha256`` is
+    the hex SHA-256 of ``data`` when the caller computed it already (the upload spooler does)."""
     settings = platform.settings
     image = open_jpeg(data, max_bytes=settings.max_image_upload_bytes, max_pixels=settings.max_image_pixels)
-    sha256 = hashlib.sha256(data).hexdigest()
+    if sha256 is None:
+        sha256 = hashlib.sha256(data).hexdigest()
     store = image_store(platform)
     existing = store.get(sha256)
     if existing is not None:

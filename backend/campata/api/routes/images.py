@@ -155,7 +155,7 @@ async def create_image(request: Request, response: Response, platform: PlatformD
         finally:
             received.discard()
         return image_service.ingest_image(platform, data, filename=received.filename or "photo.jpg",
-                                          scene_id=scene_id, author=user.name)
+                                          scene_id=scene_id, author=user.name, sha256=received.sha256)
 
     try:
         outcome = await run_in_threadpool(ingest)
