@@ -368,15 +368,21 @@ def placement_at(platform: Platform, rec: ImageRecord, distance_m: float) -> dic
     return placement(pose, intrinsics_from_json(rec.intrinsics), [(m.id, g) for m, g in models], distance_m)
 
 
+_move_lock = threading.RLock()
+"""Moves and deletions are rare: one at a time in this process, so that two of them cannot
+interleave on one photo (a move must not write back the triples of a photo deleted meanwhile)."""
+
+
 def delete_image(platform: Platform, sha256: str) -> None:
     """Remove one photo: its triples from the scene graph first (the record of truth), then its
     index rows, then its lake objects (any the lake cannot remove now are removed by a later ingest)."""
     store = image_store(platform)
-    rec = store.get(sha256)
-    if rec is None:
-        raise ImageNotFoundError(sha256)
-    platform.graph.update(image_graph.delete_image(rec.scene_id, sha256))
-    store.delete(sha256)
+    with _move_lock:  # a move of the same photo cannot put its triples back meanwhile
+        rec = store.get(sha256)
+        if rec is None:
+            raise ImageNotFoundError(sha256)
+        platform.graph.update(image_graph.delete_image(rec.scene_id, sha256))
+        store.delete(sha256)
     _remove_objects(platform, store, sha256, [rec.original_key, rec.web_key, rec.thumb_key])
 
 
@@ -386,10 +392,6 @@ def delete_scene_images(platform: Platform, scene_id: str) -> int:
     for rec in records:
         delete_image(platform, rec.sha256)
     return len(records)
-
-
-_move_lock = threading.Lock()
-"""Moves are rare: one at a time in this process, so two moves of one photo cannot interleave."""
 
 
 def move_image(platform: Platform, sha256: str, scene_id: str | None) -> ImageRecord:
