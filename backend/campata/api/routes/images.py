@@ -191,6 +191,10 @@ def read_images(
     limit: Annotated[int, Query(ge=1, le=1000)] = 100,
     offset: Annotated[int, Query(ge=0)] = 0,
 ) -> ImagesPublic:
+    """Photos matching every given filter, newest capture first. ``inbox=true`` lists the
+    platform-wide inbox: photos stored with no scene (no ``scene_id`` sent, and no position or no
+    model within 200 m of it), which ``PATCH /api/images/{id}`` moves into a scene. A scene's own
+    photos without a usable pose are ``scene_id=...&status=unregistered``."""
     if inbox and scene_id is not None:
         return JSONResponse({"detail": "inbox=true lists the photos in no scene: do not send scene_id with it"},
                             status_code=422)
