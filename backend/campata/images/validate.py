@@ -119,6 +119,14 @@ def web_scale(width_px: int, height_px: int) -> int:
     return 8
 
 
+def _source_length(image: Image.Image) -> int:
+    fp = image.fp
+    if not isinstance(fp, io.BytesIO):
+        return 0
+    with fp.getbuffer() as view:
+        return view.nbytes
+
+
 def make_renditions(image: Image.Image) -> Renditions:
     """Decode the whole JPEG at the DCT scale of the web copy and make the web copy (long edge in
     (640, 1280] px, or the original size when smaller) and the thumbnail (long edge 256 px), both
@@ -129,6 +137,10 @@ def make_renditions(image: Image.Image) -> Renditions:
         if s > 1:
             # Pillow picks the scale min(w // rw, h // rh): ask for floor sizes to get 1/s exactly.
             image.draft("RGB", (max(1, w // s), max(1, h // s)))
+        # The whole entropy-coded data in one decoder call (the bytes are in memory already): one
+        # release of the GIL per photo instead of one per 64 KiB block, so that the decode does not
+        # queue for the GIL behind the server's other threads some thirty times.
+        image.decodermaxblock = max(image.decodermaxblock, _source_length(image))
         image.load()
     except OSError as exc:
         if "truncated" in str(exc):
