@@ -212,3 +212,42 @@ def test_an_index_made_before_the_inbox_keeps_its_photos_and_takes_inbox_rows(tm
         assert [r.sha256 for r in store.query(scene_id="scene-1")[0]] == ["a1"]
     finally:
         index.close()
+
+
+def test_a_photo_deleted_while_it_is_being_moved_stays_deleted(app_env, monkeypatch):
+    import threading
+
+    client, app, info, inspector, viewer = app_env
+    platform = app.state.platform
+    img = upload(client, inspector, pier_photo(info, seed=53)[0], scene_id=info["empty_scene_id"]).json()
+    placing, release = threading.Event(), threading.Event()
+    real_place = image_service._place
+
+    def slow_place(*args, **kwargs):
+        placing.set()
+        assert release.wait(10)
+        return real_place(*args, **kwargs)
+
+    monkeypatch.setattr(image_service, "_place", slow_place)
+    outcome = {}
+
+    def move():
+        try:
+            outcome["moved"] = image_service.move_image(platform, img["id"], info["scene_id"])
+        except Exception as exc:  # noqa: BLE001 - the test looks at what happened
+            outcome["error"] = exc
+
+    mover = threading.Thread(target=move)
+    mover.start()
+    assert placing.wait(10)
+    deleter = threading.Thread(target=image_service.delete_image, args=(platform, img["id"]))
+    deleter.start()
+    deleter.join(0.3)
+    assert deleter.is_alive()  # waits for the move to finish
+    release.set()
+    mover.join(10)
+    deleter.join(10)
+    assert outcome["moved"].scene_id == info["scene_id"]
+    assert not platform.graph.ask(f"ASK {{ <{vocab.image_iri(img['id'])}> ?p ?o }}")
+    assert client.get(f"/api/images/{img['id']}", headers=viewer).status_code == 404
+    assert list(platform.lake.list("images/")) == []
