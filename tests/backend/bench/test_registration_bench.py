@@ -3,9 +3,6 @@
 from __future__ import annotations
 
 import json
-import shutil
-
-import pytest
 
 import bench.registration as reg
 
@@ -49,7 +46,6 @@ def test_without_the_replay_cli_the_floor_is_still_scored_and_the_run_fails(tmp_
     assert "hacc" in printed and "1-sigma radial" in printed  # assumptions beside the figures
 
 
-@pytest.mark.skipif(shutil.which("node") is None or not reg.REPLAY_CLI.is_file(), reason="needs node and the replay CLI")
 def test_both_estimators_are_replayed_and_scored_with_targets(tmp_path):
     out = tmp_path / "registration.json"
     rc = reg.main(["--quick", "--scenario", "open-sky", "--out", str(out), "--work-dir", str(tmp_path / "s")])

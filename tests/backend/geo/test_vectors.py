@@ -20,10 +20,7 @@ from campata.geo.enu import (
 
 @pytest.fixture(scope="module")
 def vectors(vectors_dir):
-    path = vectors_dir / "geodesy.json"
-    if not path.exists():
-        pytest.skip(f"{path} not generated yet")
-    return json.loads(path.read_text())
+    return json.loads((vectors_dir / "geodesy.json").read_text())
 
 
 def _angle_diff_deg(a: float, b: float) -> float:

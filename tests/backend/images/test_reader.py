@@ -77,13 +77,12 @@ def test_the_client_vectors_read_back_as_the_pose_that_was_written(vectors_dir):
         assert gps["GPSMapDatum"] == "WGS-84"
 
 
-needs_exiftool = pytest.mark.skipif(shutil.which("exiftool") is None, reason="exiftool is not installed")
-
-
-@needs_exiftool
 def test_exiftool_reads_the_tags_the_client_writes_and_finds_the_files_valid(vectors_dir):
     cases = _cases(vectors_dir)
     files = [str(vectors_dir / "image-pose" / c["file"]) for c in cases]
+    if shutil.which("exiftool") is None:
+        pytest.fail("exiftool is not installed (Debian package libimage-exiftool-perl)")
+
     def run(*args):
         out = subprocess.run(["exiftool", "-j", "-n", "-a", "-G1", *args, *files], capture_output=True, text=True, check=True)
         return {r["SourceFile"]: r for r in json.loads(out.stdout)}

@@ -6,7 +6,6 @@ from __future__ import annotations
 import base64
 import json
 import math
-import shutil
 import subprocess
 from pathlib import Path
 
@@ -96,8 +95,6 @@ def test_adding_the_ble_stream_changes_nothing_else():
         simulate("open-sky", 1, ble="ubx-binary")
 
 
-@pytest.mark.skipif(shutil.which("node") is None or not (REPO / "frontend/bin/campata-replay.mjs").is_file(),
-                    reason="needs node and the replay CLI")
 def test_the_replay_reads_every_fix_from_the_ble_stream(ble_session, tmp_path):
     path, recs = ble_session
     proc = subprocess.run(["node", "frontend/bin/campata-replay.mjs", str(path), "--estimator", "paper",
