@@ -5,7 +5,7 @@
  * receiver configuration it sends must be the UBX-CFG-VALSET frame pyubx2 builds.
  */
 
-import { execFileSync, spawnSync } from 'node:child_process';
+import { execFileSync } from 'node:child_process';
 import { mkdtempSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join, resolve } from 'node:path';
@@ -15,9 +15,8 @@ import { decodeRtkCharacteristic, RtkCharacteristicDecoder } from './rtk-charact
 import { gnssLogPath, gpsdTpvs, pythonExecutable, referenceDecode } from './test-support.ts';
 
 const firmwareDir = resolve(fileURLToPath(import.meta.url), '../../../../infra/firmware');
-const compiler = spawnSync('g++', ['--version']).status === 0 ? 'g++' : null;
-
-describe.skipIf(compiler === null)('reference firmware core (host build)', () => {
+describe('reference firmware core (host build)', () => {
+  // g++ is a CI dependency: without it the build below throws and the suite fails, never skips.
   const binary = join(mkdtempSync(join(tmpdir(), 'campata-fw-')), 'rtk_packet_host');
   execFileSync('g++', ['-std=c++17', '-Wall', '-Wextra', '-Werror', '-O2', '-o', binary,
     join(firmwareDir, 'host/rtk_packet_host.cpp'), join(firmwareDir, 'campata-rtk-ble/rtk_packet.cpp')]);
