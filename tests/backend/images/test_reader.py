@@ -13,7 +13,6 @@ from datetime import UTC, datetime
 import pytest
 from PIL import Image
 
-from campata.images.orientation import quaternion_angle_deg
 from campata.images.reader import magnetic_declination_deg, read_metadata
 
 from .conftest import break_gps_pointer, gps_exif, jpeg_bytes
@@ -236,7 +235,6 @@ def test_gps_date_and_time_give_a_utc_capture_time():
     }))
     meta = read_metadata(Image.open(io.BytesIO(data)))
     assert meta.captured_at == datetime(2026, 12, 14, 10, 21, 7, 250000, tzinfo=UTC)
-    assert quaternion_angle_deg(meta.pose.q_cameraToEnu or {"x": 0, "y": 0, "z": 0, "w": 1}, {"x": 0, "y": 0, "z": 0, "w": 1}) >= 0
 
 
 def test_a_portrait_phone_photo_gets_intrinsics_of_the_upright_image():
