@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import platform as host
 import random
@@ -71,13 +70,6 @@ def viaduct_boxes(n_elements: int) -> tuple[np.ndarray, np.ndarray]:
     return np.array(lo[:n_elements], dtype=float), np.array(hi[:n_elements], dtype=float)
 
 
-def percentile(values: list[float], q: float) -> float:
-    ordered = sorted(values)
-    k = (len(ordered) - 1) * q
-    lo, hi = math.floor(k), math.ceil(k)
-    return ordered[lo] + (ordered[hi] - ordered[lo]) * (k - lo)
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--elements", type=int, default=10_000)
@@ -117,16 +109,16 @@ def main() -> None:
         "benchmark": "element_linking",
         "elements": int(lo.shape[0]),
         "photos": args.photos,
-        "p50_ms": percentile(times_ms, 0.50),
-        "p95_ms": percentile(times_ms, 0.95),
+        "p50_ms": float(np.percentile(times_ms, 50)),
+        "p95_ms": float(np.percentile(times_ms, 95)),
         "max_ms": max(times_ms),
         "mean_ms": statistics.fmean(times_ms),
-        "cpu_p50_ms": percentile(cpu_ms, 0.50),
-        "cpu_p95_ms": percentile(cpu_ms, 0.95),
+        "cpu_p50_ms": float(np.percentile(cpu_ms, 50)),
+        "cpu_p95_ms": float(np.percentile(cpu_ms, 95)),
         "links_per_photo_mean": statistics.fmean(links_per_photo),
         "links_per_photo_max": max(links_per_photo),
         "target_p95_ms": TARGET_P95_MS,
-        "meets_target": percentile(times_ms, 0.95) < TARGET_P95_MS,
+        "meets_target": float(np.percentile(times_ms, 95)) < TARGET_P95_MS,
         "machine": {"python": host.python_version(), "cpu_count": os.cpu_count(), "load_avg_1m": os.getloadavg()[0]},
     }
     OUT.parent.mkdir(parents=True, exist_ok=True)

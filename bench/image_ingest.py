@@ -35,6 +35,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import httpx
+import numpy as np
 from PIL import Image
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -42,13 +43,6 @@ OUT = ROOT / "bench" / "out" / "image_ingest.json"
 TARGET_PHOTOS_PER_S = 20.0
 SIZE = (2309, 1732)  # 4.0 megapixels
 SAMPLE = "images/drone-dji-brighton-beach/DJI_0018.JPG"
-
-
-def percentile(values: list[float], q: float) -> float:
-    ordered = sorted(values)
-    k = (len(ordered) - 1) * q
-    lo, hi = math.floor(k), math.ceil(k)
-    return ordered[lo] + (ordered[hi] - ordered[lo]) * (k - lo)
 
 
 def _free_port() -> int:
@@ -214,8 +208,8 @@ def main() -> None:
         "photo_source": origin,
         "concurrency": args.concurrency,
         "photos_per_s": n / wall,
-        "latency_p50_ms": 1000 * percentile(latencies, 0.5),
-        "latency_p95_ms": 1000 * percentile(latencies, 0.95),
+        "latency_p50_ms": 1000 * float(np.percentile(latencies, 50)),
+        "latency_p95_ms": 1000 * float(np.percentile(latencies, 95)),
         "latency_max_ms": 1000 * max(latencies),
         "server_cpu_ms_per_photo": 1000 * server_cpu_s / n,
         "server_cores_busy": server_cpu_s / wall,

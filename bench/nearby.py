@@ -25,6 +25,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 from campata.index import Extent, Index, ModelRecord, SceneRecord, utc_now
 
 OUT = Path(__file__).resolve().parent / "out" / "nearby.json"
@@ -66,13 +68,6 @@ def build(index: Index, n_models: int, rng: random.Random) -> list[tuple[float, 
 
     index.put_models(models())
     return cities
-
-
-def percentile(values: list[float], q: float) -> float:
-    ordered = sorted(values)
-    k = (len(ordered) - 1) * q
-    lo, hi = math.floor(k), math.ceil(k)
-    return ordered[lo] + (ordered[hi] - ordered[lo]) * (k - lo)
 
 
 def main() -> None:
@@ -118,8 +113,8 @@ def main() -> None:
             for kind in ("all", "busy", "uniform", "antimeridian/polar"):
                 ts = times_ms[kind]
                 rows[kind] = {
-                    "queries": len(ts), "p50_ms": round(percentile(ts, 0.5), 3),
-                    "p95_ms": round(percentile(ts, 0.95), 3), "p99_ms": round(percentile(ts, 0.99), 3),
+                    "queries": len(ts), "p50_ms": round(float(np.percentile(ts, 50)), 3),
+                    "p95_ms": round(float(np.percentile(ts, 95)), 3), "p99_ms": round(float(np.percentile(ts, 99)), 3),
                     "max_ms": round(max(ts), 3), "mean_hits": round(statistics.fmean(hits[kind]), 2),
                     "max_hits": max(hits[kind]),
                 }
