@@ -14,7 +14,6 @@ import asyncio
 import json
 import os
 import shutil
-import socket
 import ssl
 import subprocess
 import threading
@@ -32,15 +31,11 @@ from campata.auth.testing import bearer, create_user_with_token
 from campata.config import Settings
 from campata.main import SERVICE_ROUTERS, create_app
 
+from tests.backend.servers import free_port
+
 REPO = Path(__file__).resolve().parents[3]
 CADDYFILE = REPO / "infra" / "caddy" / "Caddyfile"
 SERVICE_HEADER = "x-answered-by"
-
-
-def _free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
 
 
 class _Stamp:
@@ -99,7 +94,7 @@ def proxy(tmp_path_factory) -> Iterator[tuple[str, ssl.SSLContext]]:
             if service == "sparql":
                 _, token = create_user_with_token(settings, "reader", Role.VIEWER)
                 (tmp / "sparql-token").write_text(token)
-            port = _free_port()
+            port = free_port()
             servers.append(_serve(_Stamp(create_app(settings), service), port))
             upstreams[f"{service}:8000"] = f"127.0.0.1:{port}"
 
@@ -113,7 +108,7 @@ def proxy(tmp_path_factory) -> Iterator[tuple[str, ssl.SSLContext]]:
             capture_output=True, text=True, env=env, timeout=60, check=True,
         )  # fmt: skip
         config = _rewrite(json.loads(adapted.stdout), upstreams, str(static))
-        port = _free_port()
+        port = free_port()
         (server,) = config["apps"]["http"]["servers"].values()
         server["listen"] = [f"127.0.0.1:{port}"]
         server["automatic_https"] = {"disable_redirects": True}  # no listener on port 80 here

@@ -4,7 +4,6 @@ remote, through the shared ``graph_store`` fixture) and an app serving ``/sparql
 from __future__ import annotations
 
 import io
-import socket
 import threading
 import time
 from collections.abc import Iterator
@@ -23,6 +22,8 @@ from campata.auth import Role
 from campata.auth.testing import bearer, create_user_with_token
 from campata.config import Settings
 from campata.stores.graph.base import GraphStore, RdfFormat
+
+from tests.backend.servers import free_port
 
 EX = "http://example.org/campata-test/"
 MODEL_A = EX + "graph/model-a"
@@ -96,12 +97,6 @@ def endpoint(graph_store: GraphStore, sparql_settings: Settings) -> Iterator[End
     app.state.auth_store.close()
 
 
-def _free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
-
-
 @dataclass
 class LiveEndpoint:
     url: str
@@ -115,7 +110,7 @@ def live_endpoint(graph_store: GraphStore, sparql_settings: Settings) -> Iterato
     load_elements(graph_store)
     _, token = create_user_with_token(sparql_settings, "reader", Role.VIEWER)
     app = make_app(sparql_settings, graph_store)
-    port = _free_port()
+    port = free_port()
     server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", lifespan="off"))
     thread = threading.Thread(target=server.run, name="uvicorn-sparql", daemon=True)
     thread.start()
