@@ -438,7 +438,6 @@ def rebuild_image_index(platform: Platform) -> int:
     truth) and return how many photos were indexed. Lake keys follow from the hashes (:func:`lake_keys`)."""
     import json
 
-    c = vocab.CAMPATA
     rows = platform.graph.select(
         vocab.sparql_prefixes()
         + """SELECT ?img ?sha ?scene ?status ?problem ?title ?size ?w ?h ?created ?submitted ?creator ?intr

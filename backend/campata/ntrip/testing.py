@@ -14,7 +14,6 @@ import asyncio
 import base64
 import threading
 import time
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 

@@ -77,7 +77,6 @@ def declare_size(jpeg: bytes, width: int, height: int) -> bytes:
 # ---- photos with a Campata pose, and a platform with the demo viaduct ------------------------------
 
 import shutil  # noqa: E402
-import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 

@@ -311,7 +311,7 @@ def test_limit_truncates_construct_triples_and_flags_it(hundreds: GraphStore) ->
 
 
 def test_limit_zero_keeps_the_header_only(hundreds: GraphStore) -> None:
-    answer = hundreds.query(f"SELECT ?s WHERE {{ ?s ?p ?o }}", ResultFormat.TSV, limit=0)
+    answer = hundreds.query("SELECT ?s WHERE { ?s ?p ?o }", ResultFormat.TSV, limit=0)
     assert answer.truncated is True
     assert answer.body.decode().splitlines() == ["?s"]
 
@@ -393,7 +393,7 @@ def test_updates_cannot_load_or_federate(loaded: GraphStore, tmp_path: Path) -> 
     secret.write_bytes(SCENE_NT)
     for update in (
         f"LOAD <{secret.as_uri()}> INTO GRAPH <{EX}stolen>",
-        f"load silent <http://127.0.0.1:9/data.nt>",
+        "load silent <http://127.0.0.1:9/data.nt>",
         f"INSERT {{ GRAPH <{EX}x> {{ ?s ?p ?o }} }} WHERE {{ SERVICE <http://127.0.0.1:9/sparql> {{ ?s ?p ?o }} }}",
     ):
         with pytest.raises(SparqlServiceNotAllowedError):
