@@ -315,6 +315,21 @@ def test_a_post_in_another_media_type_gets_415(endpoint: Endpoint):
     assert "application/sparql-query" in answer.json()["detail"]
 
 
+def test_a_request_with_two_queries_gets_400_instead_of_an_answer_to_one_of_them(endpoint: Endpoint):
+    ask = "ASK { }"
+    two_in_url = endpoint.client.get("/sparql", params=[("query", ALL_NAMES), ("query", ask)], headers=endpoint.headers)
+    two_in_form = endpoint.client.post("/sparql", data={"query": [ALL_NAMES, ask]}, headers=endpoint.headers)
+    url_and_form = endpoint.client.post("/sparql", params={"query": ask}, data={"query": ALL_NAMES},
+                                        headers=endpoint.headers)
+    url_and_body = endpoint.client.post(
+        "/sparql", params={"query": ask}, content=ALL_NAMES.encode(),
+        headers={**endpoint.headers, "Content-Type": "application/sparql-query"},
+    )
+    for answer in (two_in_url, two_in_form, url_and_form, url_and_body):
+        assert answer.status_code == 400, answer.text
+        assert "exactly one query" in answer.json()["detail"]
+
+
 def test_a_request_without_a_query_gets_400(endpoint: Endpoint):
     answer = endpoint.client.post("/sparql", data={"format": "json"}, headers=endpoint.headers)
     assert answer.status_code == 400

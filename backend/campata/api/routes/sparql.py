@@ -225,6 +225,17 @@ def _decode(raw: bytes) -> str:
         raise _bad_request("the query must be UTF-8 text (SPARQL 1.1 Query §19.1)") from None
 
 
+_ONE_QUERY = "send exactly one query: one 'query' parameter or one query body (SPARQL 1.1 Protocol §2.1.4)"
+
+
+def _one_query(params: list[tuple[str, str]]) -> str | None:
+    """The text of the one ``query`` parameter, None without one; 400 for more than one."""
+    texts = [value for key, value in params if key == "query"]
+    if len(texts) > 1:
+        raise _bad_request(_ONE_QUERY)
+    return texts[0] if texts else None
+
+
 async def _protocol_request(request: Request) -> ProtocolRequest:
     url_params = parse_qsl(request.url.query, keep_blank_values=True)
     if request.method == "GET":
@@ -233,7 +244,7 @@ async def _protocol_request(request: Request) -> ProtocolRequest:
                 status.HTTP_414_URI_TOO_LONG,
                 detail=f"the URL query is over {MAX_URL_QUERY_BYTES} bytes: send long queries with POST",
             )
-        return ProtocolRequest(query=dict(url_params).get("query"), params=url_params)
+        return ProtocolRequest(query=_one_query(url_params), params=url_params)
 
     media_type = request.headers.get("content-type", "").split(";")[0].strip().lower()
     if media_type == "application/sparql-update":
@@ -243,8 +254,12 @@ async def _protocol_request(request: Request) -> ProtocolRequest:
     if media_type == "application/x-www-form-urlencoded":
         form = parse_qsl(_decode(await _read_body(request)), keep_blank_values=True)
         params = url_params + form
-        return ProtocolRequest(query=next((v for k, v in form if k == "query"), None), params=params)
+        if _one_query(url_params) is not None:
+            raise _bad_request(_ONE_QUERY)
+        return ProtocolRequest(query=_one_query(form), params=params)
     if media_type == "application/sparql-query":
+        if _one_query(url_params) is not None:
+            raise _bad_request(_ONE_QUERY)
         return ProtocolRequest(query=_decode(await _read_body(request)), params=url_params)
     raise HTTPException(
         status.HTTP_415_UNSUPPORTED_MEDIA_TYPE,
