@@ -235,9 +235,6 @@ class AuthStore:
             raise UserNotFoundError(f"no user named {name!r}")
         return self._user(rows[0])
 
-    def user_count(self) -> int:
-        return self._read("SELECT count(*) FROM auth_users")[0][0]
-
     @staticmethod
     def _other_admins(db: sqlite3.Connection, user_id: int) -> int:
         return db.execute(

@@ -64,11 +64,6 @@ def _rx(a_rad: float) -> np.ndarray:
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
-def _ry(a_rad: float) -> np.ndarray:
-    c, s = math.cos(a_rad), math.sin(a_rad)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
 def _rz(a_rad: float) -> np.ndarray:
     c, s = math.cos(a_rad), math.sin(a_rad)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])

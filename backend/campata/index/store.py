@@ -548,10 +548,6 @@ class Index:
         row = self.read().execute("SELECT * FROM jobs WHERE id = ?", (job_id,)).fetchone()
         return _job_from_row(row) if row else None
 
-    def jobs_for_model(self, model_id: str) -> list[JobRecord]:
-        rows = self.read().execute("SELECT * FROM jobs WHERE model_id = ? ORDER BY created_at", (model_id,))
-        return [_job_from_row(r) for r in rows]
-
     def claim_job(self, worker: str, kinds: Sequence[str]) -> JobRecord | None:
         """Atomically move the oldest queued job of these kinds to ``running`` for this worker."""
         marks = ",".join("?" * len(kinds))

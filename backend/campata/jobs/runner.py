@@ -183,14 +183,6 @@ class JobRunner:
             t.join(timeout_s)
         self._threads = []
 
-    def run_pending(self) -> int:
-        """Run queued jobs in this thread until none is left (for the CLI without workers); returns how many."""
-        count = 0
-        while (job := self.index.claim_job(self.worker_id, tuple(self._handlers))) is not None:
-            self._run(job)
-            count += 1
-        return count
-
     def _loop(self) -> None:
         while not self._stop.is_set():
             try:

@@ -37,7 +37,7 @@ from typing import TYPE_CHECKING, Any, BinaryIO
 
 from campata import vocab
 from campata.index import Extent, JobRecord, ModelRecord, NearbyModel, utc_now
-from campata.index.boxes import decode_boxes, encode_boxes
+from campata.index.boxes import encode_boxes
 from campata.jobs.runner import JobCancelledError, JobFailedError, Progress
 from campata.services import catalogue
 from campata.services.errors import (
@@ -538,9 +538,3 @@ def resume_deletions(platform: Platform) -> int:
         except Exception:
             log.exception("could not finish deleting model %s", model.id)
     return done
-
-
-# ---- rebuild support --------------------------------------------------------------------------
-
-def read_boxes_object(platform: Platform, key: str) -> list[dict[str, Any]]:
-    return decode_boxes(platform.lake.get_bytes(key))
