@@ -1,5 +1,6 @@
-"""Exact WGS-84 geodesy for the simulator and the benchmark: geodetic <-> ECEF through PROJ (pyproj),
-and East-North-Up tangent frames at a stated origin.
+"""WGS-84 geodesy for the simulator and the benchmark, on arrays of points: geodetic <-> ECEF by the
+platform's conversions (:mod:`campata.geo.enu`, checked against PROJ and GeographicLib by the
+shared vectors), and East-North-Up tangent frames at a stated origin.
 
 Heights here are ellipsoidal; callers add the geoid undulation to MSL heights first.
 
@@ -16,10 +17,8 @@ True
 from __future__ import annotations
 
 import numpy as np
-from pyproj import Transformer
 
-# EPSG:4979 (WGS 84 geographic 3D, lat/lon degrees + ellipsoidal height) <-> EPSG:4978 (WGS 84 ECEF).
-_TO_ECEF = Transformer.from_crs("EPSG:4979", "EPSG:4978", always_xy=True)
+from campata.geo import enu
 
 
 def ecef_to_enu_rotation(lat_deg: np.ndarray, lon_deg: np.ndarray) -> np.ndarray:
@@ -40,16 +39,14 @@ def ecef_to_enu_rotation(lat_deg: np.ndarray, lon_deg: np.ndarray) -> np.ndarray
 
 def geodetic_to_ecef(lat_deg, lon_deg, h_ellipsoid_m) -> np.ndarray:
     """(N, 3) ECEF metres of WGS-84 geodetic points."""
-    x, y, z = _TO_ECEF.transform(np.asarray(lon_deg, float), np.asarray(lat_deg, float),
-                                 np.asarray(h_ellipsoid_m, float))
-    return np.column_stack([np.atleast_1d(x), np.atleast_1d(y), np.atleast_1d(z)])
+    points = np.column_stack([np.atleast_1d(np.asarray(v, dtype=float)) for v in (lat_deg, lon_deg, h_ellipsoid_m)])
+    return np.asarray(enu.geodetic_to_ecef(points))
 
 
 def ecef_to_geodetic(ecef: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(lat_deg, lon_deg, h_ellipsoid_m) of ECEF points (N, 3); longitudes in [-180, 180]."""
-    ecef = np.atleast_2d(ecef)
-    lon, lat, h = _TO_ECEF.transform(ecef[:, 0], ecef[:, 1], ecef[:, 2], direction="INVERSE")
-    return np.atleast_1d(lat), np.atleast_1d(lon), np.atleast_1d(h)
+    geodetic = np.asarray(enu.ecef_to_geodetic(np.atleast_2d(np.asarray(ecef, dtype=float))))
+    return geodetic[:, 0], geodetic[:, 1], geodetic[:, 2]
 
 
 class EnuFrame:
