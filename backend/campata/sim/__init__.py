@@ -29,8 +29,8 @@ by the benchmark beside its figures):
   'local-floor' with an unknown yaw against North; tracking resets (scenario) restart the frame.
 - **Motion**: 0.5 m/s walks with smooth turns and natural stops, device at 1.45 m, hand sway and
   step bob calibrated on the shared ARKit/ARCore phone traces (see :mod:`.trajectory`).
-- **Geodesy**: exact WGS-84 (the platform's conversions, checked against PROJ); the antenna is at the viewer (no lever arm); MSL heights
-  use a stated constant geoid undulation per site.
+- **Geodesy**: exact WGS-84 (the platform's conversions, checked against PROJ); the antenna is at
+  the viewer (no lever arm); MSL heights use a stated constant geoid undulation per site.
 - **Rates**: XR 60 Hz; RTK 1 Hz (or 5 Hz).
 """
 
