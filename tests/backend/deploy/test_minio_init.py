@@ -21,7 +21,8 @@ APP_KEY, APP_SECRET = "campata-app", "app-secret-for-tests-0123456789"
 
 
 @pytest.fixture(scope="module")
-def minio_endpoint(tmp_path_factory) -> Iterator[MinioEndpoint]:
+def fresh_minio(tmp_path_factory) -> Iterator[MinioEndpoint]:
+    """A MinIO server of this module's own: the setup script's bucket and user stay out of other tests."""
     with minio_server(tmp_path_factory.mktemp("minio")) as endpoint:
         yield endpoint
 
@@ -39,18 +40,18 @@ def _run_init(minio: MinioEndpoint) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, str(INIT)], env=env, capture_output=True, text=True, timeout=120)
 
 
-def test_init_creates_the_bucket_and_a_user_confined_to_it(minio_endpoint: MinioEndpoint):
-    first = _run_init(minio_endpoint)
+def test_init_creates_the_bucket_and_a_user_confined_to_it(fresh_minio: MinioEndpoint):
+    first = _run_init(fresh_minio)
     assert first.returncode == 0, first.stderr
     assert "created bucket campata" in first.stdout
 
-    app = Minio(minio_endpoint.endpoint, access_key=APP_KEY, secret_key=APP_SECRET, secure=False)
+    app = Minio(fresh_minio.endpoint, access_key=APP_KEY, secret_key=APP_SECRET, secure=False)
     app.put_object("campata", "models/a.ifc", io.BytesIO(b"ISO-10303-21;"), 13)
     assert app.get_object("campata", "models/a.ifc").read() == b"ISO-10303-21;"
     assert [o.object_name for o in app.list_objects("campata", recursive=True)] == ["models/a.ifc"]
     app.remove_object("campata", "models/a.ifc")
 
-    root = Minio(minio_endpoint.endpoint, access_key=minio_endpoint.access_key, secret_key=minio_endpoint.secret_key,
+    root = Minio(fresh_minio.endpoint, access_key=fresh_minio.access_key, secret_key=fresh_minio.secret_key,
                  secure=False)
     root.make_bucket("other")
     with pytest.raises(S3Error) as denied:
@@ -61,9 +62,9 @@ def test_init_creates_the_bucket_and_a_user_confined_to_it(minio_endpoint: Minio
     assert denied.value.code == "AccessDenied"
 
 
-def test_init_can_run_again(minio_endpoint: MinioEndpoint):
-    assert _run_init(minio_endpoint).returncode == 0
-    again = _run_init(minio_endpoint)
+def test_init_can_run_again(fresh_minio: MinioEndpoint):
+    assert _run_init(fresh_minio).returncode == 0
+    again = _run_init(fresh_minio)
     assert again.returncode == 0, again.stderr
     assert "bucket campata exists" in again.stdout
 
