@@ -52,6 +52,7 @@ from pathlib import Path
 from urllib.parse import quote
 
 import httpx
+import numpy as np
 import uvicorn
 
 from campata import vocab
@@ -116,20 +117,14 @@ def _free_port() -> int:
         return probe.getsockname()[1]
 
 
-def _percentile(sorted_ms: list[float], fraction: float) -> float:
-    """Nearest-rank percentile (the smallest value with at least ``fraction`` of samples at or below)."""
-    rank = max(1, int(-(-fraction * len(sorted_ms) // 1)))
-    return sorted_ms[rank - 1]
-
-
 def _summary(samples_ms: list[float]) -> dict[str, float]:
     ordered = sorted(samples_ms)
     return {
         "n": len(ordered),
         "mean_ms": statistics.fmean(ordered),
-        "p50_ms": _percentile(ordered, 0.50),
-        "p95_ms": _percentile(ordered, 0.95),
-        "p99_ms": _percentile(ordered, 0.99),
+        "p50_ms": float(np.percentile(ordered, 50)),
+        "p95_ms": float(np.percentile(ordered, 95)),
+        "p99_ms": float(np.percentile(ordered, 99)),
         "max_ms": ordered[-1],
     }
 
