@@ -41,6 +41,7 @@ WGS84_EP2 = WGS84_E2 / (1.0 - WGS84_E2)
 _GEOD = Geod(ellps="WGS84")
 
 ArrayLike3 = Sequence[float] | np.ndarray
+ArrayLike = float | Sequence[float] | np.ndarray
 
 
 class GeodesyInputError(ValueError):
@@ -115,23 +116,33 @@ def ecef_to_geodetic(ecef: ArrayLike3):
     return _out(np.column_stack((np.degrees(lat), np.degrees(lon), h)), single)
 
 
-def ecef_to_enu_rotation(lat_deg: float, lon_deg: float) -> np.ndarray:
-    """The 3x3 rotation taking ECEF vectors to East-North-Up at (lat, lon).
+def ecef_to_enu_rotations(lat_deg: ArrayLike, lon_deg: ArrayLike) -> np.ndarray:
+    """The rotations (N, 3, 3) taking ECEF vectors to East-North-Up at each (lat, lon).
 
     Rows are the unit vectors east, north, up expressed in ECEF (standard local-tangent-plane
     rotation, e.g. Hofmann-Wellenhof et al., GNSS, 2008, eq. 10.21).
     """
-    lat = math.radians(lat_deg)
-    lon = math.radians(lon_deg)
-    sl, cl = math.sin(lat), math.cos(lat)
-    so, co = math.sin(lon), math.cos(lon)
-    return np.array(
+    lat = np.radians(np.atleast_1d(np.asarray(lat_deg, dtype=float)))
+    lon = np.radians(np.atleast_1d(np.asarray(lon_deg, dtype=float)))
+    sl, cl, so, co = np.sin(lat), np.cos(lat), np.sin(lon), np.cos(lon)
+    zero = np.zeros_like(lat)
+    return np.stack(
         [
-            [-so, co, 0.0],
-            [-sl * co, -sl * so, cl],
-            [cl * co, cl * so, sl],
-        ]
+            np.stack([-so, co, zero], -1),
+            np.stack([-sl * co, -sl * so, cl], -1),
+            np.stack([cl * co, cl * so, sl], -1),
+        ],
+        -2,
     )
+
+
+def ecef_to_enu_rotation(lat_deg: float, lon_deg: float) -> np.ndarray:
+    """The 3x3 rotation taking ECEF vectors to East-North-Up at one (lat, lon).
+
+    >>> ecef_to_enu_rotation(0.0, 0.0).tolist()  # east = +y, north = +z, up = +x at (0, 0)
+    [[-0.0, 1.0, 0.0], [-0.0, -0.0, 1.0], [1.0, 0.0, 0.0]]
+    """
+    return ecef_to_enu_rotations(lat_deg, lon_deg)[0]
 
 
 def _origin(origin: ArrayLike3) -> tuple[float, float, float]:

@@ -21,22 +21,6 @@ import numpy as np
 from campata.geo import enu
 
 
-def ecef_to_enu_rotation(lat_deg: np.ndarray, lon_deg: np.ndarray) -> np.ndarray:
-    """Rotations (N, 3, 3) taking ECEF vectors to the ENU frame at each (lat, lon).
-
-    Rows: east, north, up unit vectors in ECEF (Hofmann-Wellenhof et al., *GNSS*, 2008, eq. 10.21).
-    """
-    lat = np.radians(np.atleast_1d(np.asarray(lat_deg, dtype=float)))
-    lon = np.radians(np.atleast_1d(np.asarray(lon_deg, dtype=float)))
-    sl, cl, so, co = np.sin(lat), np.cos(lat), np.sin(lon), np.cos(lon)
-    z = np.zeros_like(lat)
-    return np.stack([
-        np.stack([-so, co, z], -1),
-        np.stack([-sl * co, -sl * so, cl], -1),
-        np.stack([cl * co, cl * so, sl], -1),
-    ], -2)
-
-
 def geodetic_to_ecef(lat_deg, lon_deg, h_ellipsoid_m) -> np.ndarray:
     """(N, 3) ECEF metres of WGS-84 geodetic points."""
     points = np.column_stack([np.atleast_1d(np.asarray(v, dtype=float)) for v in (lat_deg, lon_deg, h_ellipsoid_m)])
@@ -55,7 +39,7 @@ class EnuFrame:
     def __init__(self, lat0_deg: float, lon0_deg: float, h0_ellipsoid_m: float) -> None:
         self.lat0_deg, self.lon0_deg, self.h0_ellipsoid_m = lat0_deg, lon0_deg, h0_ellipsoid_m
         self.origin_ecef = geodetic_to_ecef([lat0_deg], [lon0_deg], [h0_ellipsoid_m])[0]
-        self.r_ecef_to_enu = ecef_to_enu_rotation(lat0_deg, lon0_deg)[0]
+        self.r_ecef_to_enu = enu.ecef_to_enu_rotations(lat0_deg, lon0_deg)[0]
 
     def to_enu(self, lat_deg, lon_deg, h_ellipsoid_m) -> np.ndarray:
         """(N, 3) ENU metres of geodetic points."""
@@ -68,4 +52,4 @@ class EnuFrame:
 
     def rotation_to_local_enu(self, lat_deg, lon_deg) -> np.ndarray:
         """Rotations (N, 3, 3) from this frame's axes to the ENU axes at each (lat, lon)."""
-        return ecef_to_enu_rotation(lat_deg, lon_deg) @ self.r_ecef_to_enu.T
+        return enu.ecef_to_enu_rotations(lat_deg, lon_deg) @ self.r_ecef_to_enu.T
