@@ -186,15 +186,33 @@ function accumulate(idx: readonly number[], w: number, r: number): void {
 }
 
 /**
+ * A Gaussian prior on the yaw from fixes that are no longer in the window (VIO continuity across an
+ * outage): without it the first fixes after an outage set the heading alone, on a short baseline
+ * where the drift rate and a rotation are not separable.
+ */
+export interface YawPrior {
+  yaw_rad: number;
+  var_rad2: number;
+}
+
+/**
  * The alignment with a VIO drift term: g_i = R(θ) a_i + t + D ds_i + D_old dsOld_i, with D, D_old
  * the drift rates (error per metre walked, ENU) after and before the kink, each with a zero-mean
  * Gaussian prior of SD `priorDriftH` per axis (vertical: one rate, prior `priorDriftV`). Gauss-Newton
  * from the closed-form yaw (three steps: the model is linear in t and D, nearly linear in θ near the
  * Procrustes solution). A phone's VIO drifts in a direction that wanders slowly (metres of error per
  * hundred metres walked); without D that drift reads as a rotation of the track on straight legs and
- * biases the heading by up to the drift rate in radians.
+ * biases the heading by up to the drift rate in radians. `yawPrior`, when given, adds
+ * (θ − θ_p)^2 / σ_p^2 to the cost.
  */
-export function solveAlignmentDrift(inp: DriftInput, start: Alignment, priorDriftH: number, priorDriftV: number, withCovariance = true): DriftAlignment | null {
+export function solveAlignmentDrift(
+  inp: DriftInput,
+  start: Alignment,
+  priorDriftH: number,
+  priorDriftV: number,
+  withCovariance = true,
+  yawPrior: YawPrior | null = null,
+): DriftAlignment | null {
   const { n, ax, ay, az, gx, gy, gz, wh, wv, ds, dsOld } = inp;
   const x = [start.yaw_rad, start.tx, start.ty, 0, 0, 0, 0];
   const pH = 1 / (priorDriftH * priorDriftH);
@@ -215,6 +233,11 @@ export function solveAlignmentDrift(inp: DriftInput, start: Alignment, priorDrif
       accumulate(IX, w, rx);
       EN[0] = bx; EN[1] = 0; EN[2] = 1; EN[3] = 0; EN[4] = si; EN[5] = 0; EN[6] = so;
       accumulate(IY, w, ry);
+    }
+    if (yawPrior && yawPrior.var_rad2 > 0) {
+      const py = 1 / yawPrior.var_rad2;
+      HN[0] = HN[0]! + py;
+      BN[0] = BN[0]! + py * Math.atan2(Math.sin(yawPrior.yaw_rad - x[0]!), Math.cos(yawPrior.yaw_rad - x[0]!));
     }
     for (let k = 3; k < NP; k++) {
       HN[k * NP + k] = HN[k * NP + k]! + pH;

@@ -10,6 +10,11 @@
  * VIO drift accumulated since each fix) -> target transform. Per XR frame: the displayed transform
  * moves towards the target at a bounded rate (no visible hologram jump), and the pose is read out.
  *
+ * Float, DGPS and single fixes count with `nonFixedAccScale` times their reported accuracy (those
+ * converging back to RTK fixed after an outage report 5-10 cm while off by decimetres). After an
+ * outage the heading of the fixes before it is carried as a yaw prior whose variance grows with the
+ * VIO yaw random walk, so the first fixes back out do not set it alone on a short baseline.
+ *
  * Uncertainties: heading sigma from the Fisher information of the yaw given the weighted spread of the
  * window (each fix's information scaled down for time-correlated GNSS errors); position sigma from the translation information
  * and the heading lever arm; both grow with distance walked when no fix is usable.
@@ -21,11 +26,13 @@ import { DEG, viewerYawInXr_rad, wrapPi, qRotate, qConj } from '../math.ts';
 import { VioTrack } from '../track.ts';
 import { EnuFrame } from '../../geo/wgs84.ts';
 import { UndulationTracker, gateFixNumbers, gateXr, makeTransform, notYet, registeredOutput, viewerToEnu } from '../common.ts';
-import { allocDriftInput, solveAlignment, solveAlignmentDrift, type DriftAlignment, type DriftInput } from './align.ts';
+import { allocDriftInput, solveAlignment, solveAlignmentDrift, type DriftAlignment, type DriftInput, type YawPrior } from './align.ts';
 
 export interface CampataOptions {
   /** Fixes with a larger hAcc are not used (1-sigma, metres). Default 0.1. */
   maxHacc_m: number;
+  /** A float, DGPS or single fix's hAcc and vAcc count this many times larger (its errors are biased over tens of seconds; the receiver's figure is optimistic). Default 3. */
+  nonFixedAccScale: number;
   /** vAcc assumed when a fix gives none: this times hAcc. Default 1.7. */
   vaccOverHacc: number;
   /** Latency before it is estimated, seconds. Default 0.18 (the paper's measurement). */
@@ -98,6 +105,7 @@ export interface CampataOptions {
 
 export const CAMPATA_DEFAULTS: Readonly<CampataOptions> = Object.freeze({
   maxHacc_m: 0.1,
+  nonFixedAccScale: 3,
   vaccOverHacc: 1.7,
   initialLatency_s: 0.18,
   maxLatency_s: 1,
@@ -315,6 +323,7 @@ export class CampataRegistration implements RegistrationEstimator {
     };
     this.target = fixT(this.target);
     this.shown = fixT(this.shown);
+    if (this.yawPrior) this.yawPrior.yaw -= phi;
     if (this.solution && this.target) {
       this.solution = { ...this.solution, yaw_rad: this.target.yaw, tx: this.target.tx, ty: this.target.ty, tz: this.target.tz };
     }
@@ -337,7 +346,10 @@ export class CampataRegistration implements RegistrationEstimator {
     if (g) return g;
     this.lastFixT = r.t;
     this.undulation.update(r);
-    const hacc = r.hacc as number;
+    // A fix with no type is taken at its word; a float/DGPS/single one's accuracy is scaled up, so the
+    // float fixes converging back to RTK fixed (hAcc 5-10 cm, off by decimetres) do not anchor the track.
+    const accScale = r.fix !== undefined && r.fix !== null && r.fix !== 'fixed' ? o.nonFixedAccScale : 1;
+    const hacc = (r.hacc as number) * accScale;
     if (hacc > o.maxHacc_m) return rejected('too-inaccurate', `hAcc ${hacc.toFixed(3)} m > ${o.maxHacc_m} m`);
     let hEll: number;
     if (r.alt_ellipsoid !== null && r.alt_ellipsoid !== undefined) hEll = r.alt_ellipsoid;
@@ -359,7 +371,7 @@ export class CampataRegistration implements RegistrationEstimator {
     }
     if (!this.frame) this.frame = new EnuFrame(r.lat, r.lon, hEll);
     const enu = this.frame.fromGeodetic(r.lat, r.lon, hEll);
-    const vacc = r.vacc !== null && r.vacc !== undefined && r.vacc > 0 ? r.vacc : hacc * o.vaccOverHacc;
+    const vacc = r.vacc !== null && r.vacc !== undefined && r.vacc > 0 ? r.vacc * accScale : hacc * o.vaccOverHacc;
     const f: WindowFix = {
       tArrival: r.t,
       gnss_s,
@@ -468,6 +480,10 @@ export class CampataRegistration implements RegistrationEstimator {
       if (Math.hypot(tx[i]! - mx, ty[i]! - my) > tol) return false;
     }
     const firstPending = pend[pend.length - 1]!;
+    // After an outage (not a suspected lie) the heading the older fixes gave is kept as a prior, its
+    // variance growing with the VIO yaw random walk (yawPriorNow): the first fixes back out would
+    // otherwise set it alone on a short baseline.
+    if (!suspect) this.yawPrior = { yaw: sol.yaw, var: this.sigmaHeadingAtFix_rad ** 2, s: this.lastAcceptedS };
     // The older accepted fixes disagree with these by more than their drift explains: stop using them for translation.
     const shift = Math.hypot(mx - sol.tx, my - sol.ty);
     // Vertical: the shift the held-back fixes imply for the height (often none: VIO keeps the height well).
@@ -512,6 +528,18 @@ export class CampataRegistration implements RegistrationEstimator {
     const rw = o.yawRandomWalk_deg_per_sqrt_m * DEG;
     const lever = Number.isFinite(f.a[0]!) && Number.isFinite(last.a[0]!) ? Math.hypot(f.a[0]! - last.a[0]!, f.a[1]! - last.a[1]!) : 0;
     return (f.hacc * f.hacc) / 2 + wander + rw * rw * ds * lever * lever + f.bridgeVar;
+  }
+
+  /** Yaw carried across the latest outage (target yaw then, its variance, distance walked then). */
+  private yawPrior: { yaw: number; var: number; s: number } | null = null;
+
+  /** The carried yaw with the VIO yaw random walk since added to its variance, at the newest fix. */
+  private yawPriorNow(): YawPrior | null {
+    const yp = this.yawPrior;
+    if (!yp || !this.window.length) return null;
+    const last = this.window[this.window.length - 1]!;
+    const rw = this.options.yawRandomWalk_deg_per_sqrt_m * DEG;
+    return { yaw_rad: yp.yaw, var_rad2: yp.var + rw * rw * Math.max(0, last.s - yp.s) };
   }
 
   /** Walked distance of the drift kink: the latest bridged reset if within reach, else `kinkDistance_m` back. */
@@ -566,7 +594,7 @@ export class CampataRegistration implements RegistrationEstimator {
     if (this.fillInput(forSigmas) === 0) return null;
     const start = solveAlignment(this.input);
     if (!start) return null;
-    return solveAlignmentDrift(this.input, start, this.options.driftFraction, this.options.driftVerticalFraction, withCovariance);
+    return solveAlignmentDrift(this.input, start, this.options.driftFraction, this.options.driftVerticalFraction, withCovariance, this.yawPriorNow());
   }
 
   /** Iteratively reweighted solve (Cauchy loss); updates the target transform and sigmas. */
