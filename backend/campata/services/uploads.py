@@ -91,12 +91,13 @@ def spool_file(source: BinaryIO, tmp_dir: Path, limit_bytes: int, filename: str)
 
 
 async def receive_multipart(
-    content_type: str | None, body: AsyncIterator[bytes], tmp_dir: Path, limit_bytes: int
+    content_type: str | None, body: AsyncIterator[bytes], tmp_dir: Path, limit_bytes: int, *, what: str = "IFC file"
 ) -> ReceivedFile:
-    """Parse a multipart/form-data body with one file part named ``file`` and small text fields."""
+    """Parse a multipart/form-data body with one file part named ``file`` and small text fields, each
+    sent once. ``what`` names the file in the error messages ("IFC file", "JPEG photo")."""
     mime, params = parse_options_header(content_type or "")
     if mime != b"multipart/form-data" or b"boundary" not in params:
-        raise InvalidUploadError("send the IFC file as multipart/form-data with a part named 'file'")
+        raise InvalidUploadError(f"send the {what} as multipart/form-data with a part named 'file'")
     tmp_dir.mkdir(parents=True, exist_ok=True)
 
     fields: dict[str, str] = {}
@@ -125,9 +126,9 @@ async def receive_multipart(
         state["name"] = name
         if b"filename" in disp:
             if name != FILE_FIELD:
-                raise InvalidUploadError(f"unexpected file part {name!r}: send the IFC file in the part 'file'")
+                raise InvalidUploadError(f"unexpected file part {name!r}: send the {what} in the part 'file'")
             if sinks:
-                raise InvalidUploadError("send one IFC file per upload")
+                raise InvalidUploadError(f"send one {what} per upload")
             state["filename"] = disp[b"filename"].decode("utf-8", "replace")
             file_names.append(state["filename"])
             sink = _Sink(tmp_dir, limit_bytes)
@@ -149,6 +150,8 @@ async def receive_multipart(
         if state["sink"] is not None:
             state["sink"].close()
         elif state["buf"] is not None:
+            if state["name"] in fields:
+                raise InvalidUploadError(f"form field {state['name']!r} is sent twice: send it once")
             fields[state["name"]] = state["buf"].decode("utf-8", "replace")
 
     parser = MultipartParser(
@@ -173,7 +176,7 @@ async def receive_multipart(
             raise InvalidUploadError("the multipart/form-data body is malformed") from None
         raise
     if not sinks:
-        raise InvalidUploadError("the upload has no file: send the IFC file in a multipart part named 'file'")
+        raise InvalidUploadError(f"the upload has no file: send the {what} in a multipart part named 'file'")
     sink = sinks[0]
     return ReceivedFile(sink.path, sink.hash.hexdigest(), sink.size, file_names[0] or "model.ifc", fields)
 

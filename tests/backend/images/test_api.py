@@ -286,6 +286,21 @@ def test_bad_uploads_are_refused_with_a_clear_reason_and_store_nothing(app_env, 
     assert not platform.graph.ask(f"ASK {{ ?i a <{vocab.CAMPATA}Image> }}")
 
 
+def test_a_form_with_two_scenes_or_two_photos_is_refused_with_the_reason_and_stores_nothing(app_env):
+    client, app, info, inspector, viewer = app_env
+    platform = app.state.platform
+    photo = pier_photo(info, seed=7)[0]
+    two_scenes = client.post("/api/images", headers=inspector, files={"file": ("p.jpg", photo, "image/jpeg")},
+                             data={"scene_id": [info["scene_id"], info["empty_scene_id"]]})
+    assert two_scenes.status_code == 422
+    assert two_scenes.json()["detail"] == "form field 'scene_id' is sent twice: send it once"
+    two_photos = client.post("/api/images", headers=inspector,
+                             files=[("file", ("a.jpg", photo, "image/jpeg")), ("file", ("b.jpg", photo, "image/jpeg"))])
+    assert two_photos.status_code == 422 and two_photos.json()["detail"] == "send one JPEG photo per upload"
+    assert list(platform.lake.list("images/")) == []
+    assert client.get("/api/images", headers=viewer).json()["count"] == 0
+
+
 def test_a_viewer_cannot_upload_photos(app_env):
     client, app, info, inspector, viewer = app_env
     assert upload(client, viewer, pier_photo(info, seed=6)[0]).status_code == 403

@@ -70,6 +70,7 @@ def test_reading_stops_at_the_limit_and_removes_the_partial_file(tmp_path: Path)
         (_part("file", b"a", "a.ifc") + _part("file", b"b", "b.ifc") + _end(), "one IFC file per upload"),
         (_part("picture", b"a", "a.ifc") + _end(), "unexpected file part 'picture'"),
         (_part("name", b"n" * 70_000) + _part("file", b"a", "a.ifc") + _end(), "longer than"),
+        (_part("lat", b"1") + _part("lat", b"2") + _part("file", b"a", "a.ifc") + _end(), "'lat' is sent twice"),
     ],
 )
 def test_malformed_forms_are_refused_and_leave_nothing(tmp_path: Path, data: bytes, words: str) -> None:

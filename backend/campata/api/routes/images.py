@@ -141,12 +141,11 @@ async def create_image(request: Request, response: Response, platform: PlatformD
         return _rejected(ImageTooLargeError(f"the photo is larger than the limit of {limit} bytes"))
     try:
         received = await receive_multipart(request.headers.get("content-type"), request.stream(),
-                                           platform.tmp_dir, limit)
+                                           platform.tmp_dir, limit, what="JPEG photo")
     except UploadTooLargeError:
         return _rejected(ImageTooLargeError(f"the photo is larger than the limit of {limit} bytes"))
-    except InvalidUploadError:
-        return _rejected(ImageRejectedError(
-            "send the photo as multipart/form-data with the JPEG in a part named 'file'"))
+    except InvalidUploadError as exc:
+        return _rejected(ImageRejectedError(str(exc)))
     scene_id = (received.fields.get("scene_id") or "").strip() or None
 
     def ingest() -> image_service.IngestOutcome:
