@@ -19,14 +19,33 @@ SUPPORTED_SCHEMAS = ("IFC2X3", "IFC4", "IFC4X3_ADD2")
 
 _HEADER_SCHEMA = re.compile(rb"FILE_SCHEMA\s*\(\s*\(\s*'([^']*)'", re.IGNORECASE)
 _TAIL_BYTES = 4096
+HEADER_BYTES = 65536
+"""How much of the start of a file is searched for its FILE_SCHEMA."""
+
+
+def schema_in_header(head: bytes) -> str | None:
+    """The schema named by FILE_SCHEMA in the first bytes of a file, upper case; None without one."""
+    match = _HEADER_SCHEMA.search(head)
+    return match.group(1).decode("ascii", "replace").strip().upper() if match else None
 
 
 def declared_schema(path: Path) -> str | None:
     """The schema named in the file's HEADER section, or None when there is no readable header."""
     with open(path, "rb") as fh:
-        head = fh.read(65536)
-    match = _HEADER_SCHEMA.search(head)
-    return match.group(1).decode("ascii", "replace").strip().upper() if match else None
+        return schema_in_header(fh.read(HEADER_BYTES))
+
+
+def check_schema(schema: str) -> None:
+    """Raise :class:`UnsupportedSchemaError` unless ``schema`` (as :func:`schema_in_header` gives it)
+    is one Campata reads; the draft IFC4X3_RC schemas are named as such."""
+    if schema.startswith("IFC4X3_RC"):
+        raise UnsupportedSchemaError(
+            schema, f"{schema} is a draft of IFC 4.3 that cannot be read; export the model as IFC4X3_ADD2"
+        )
+    if schema not in SUPPORTED_SCHEMAS:
+        raise UnsupportedSchemaError(
+            schema, f"unknown schema {schema!r}: Campata reads {', '.join(SUPPORTED_SCHEMAS)} models"
+        )
 
 
 def _check_complete(path: Path) -> None:
@@ -52,15 +71,7 @@ def check_ifc_file(path: Path) -> str:
     schema = declared_schema(path)
     if schema is None:
         raise IfcParseError(f"{path.name} has no FILE_SCHEMA in its header")
-    if schema.startswith("IFC4X3_RC"):
-        raise UnsupportedSchemaError(
-            schema,
-            f"{schema} is a draft of IFC 4.3 that cannot be read; export the model as IFC4X3_ADD2",
-        )
-    if schema not in SUPPORTED_SCHEMAS and schema != "IFC4X3":
-        raise UnsupportedSchemaError(
-            schema, f"unsupported IFC schema {schema!r}; supported: {', '.join(SUPPORTED_SCHEMAS)}"
-        )
+    check_schema(schema)
     return schema
 
 

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import re
 import tempfile
 from collections.abc import AsyncIterator
 from dataclasses import dataclass, field
@@ -21,8 +20,7 @@ from typing import BinaryIO
 
 from python_multipart.multipart import MultipartParser, parse_options_header
 
-from campata.ifc.errors import UnsupportedSchemaError
-from campata.ifc.reader import SUPPORTED_SCHEMAS
+from campata.ifc.reader import HEADER_BYTES, check_schema, schema_in_header
 from campata.services.errors import InvalidUploadError, UploadTooLargeError
 
 MAX_FIELD_BYTES = 64 * 1024
@@ -183,7 +181,6 @@ async def receive_multipart(
 
 # ---- what an IFC-SPF file must look like --------------------------------------------------------
 
-_SCHEMA_RE = re.compile(rb"FILE_SCHEMA\s*\(\s*\(\s*'([^']*)'", re.IGNORECASE)
 HEADER_MAGIC = b"ISO-10303-21;"
 END_MAGIC = b"END-ISO-10303-21;"
 
@@ -196,7 +193,7 @@ def check_ifc_file(path: Path) -> str:
     """
     size = path.stat().st_size
     with open(path, "rb") as f:
-        head = f.read(64 * 1024)
+        head = f.read(HEADER_BYTES)
         f.seek(max(0, size - 1024))
         tail = f.read()
     if size == 0:
@@ -210,18 +207,10 @@ def check_ifc_file(path: Path) -> str:
         raise InvalidUploadError(
             "not an IFC file: an IFC-SPF file (ISO 10303-21) starts with 'ISO-10303-21;'"
         )
-    match = _SCHEMA_RE.search(head)
-    if match is None:
+    schema = schema_in_header(head)
+    if schema is None:
         raise InvalidUploadError("not a valid IFC file: its header has no FILE_SCHEMA")
-    schema = match.group(1).decode("ascii", "replace").strip().upper()
-    if schema.startswith("IFC4X3_RC"):
-        raise UnsupportedSchemaError(
-            schema, f"{schema} is a draft of IFC 4.3 that cannot be read; export the model as IFC4X3_ADD2"
-        )
-    if schema not in SUPPORTED_SCHEMAS:
-        raise UnsupportedSchemaError(
-            schema, f"unknown schema {schema!r}: Campata reads {', '.join(SUPPORTED_SCHEMAS)} models"
-        )
+    check_schema(schema)
     if not tail.rstrip().endswith(END_MAGIC):
         raise InvalidUploadError(
             "the IFC file is truncated: it does not end with 'END-ISO-10303-21;' (was the upload cut short?)"

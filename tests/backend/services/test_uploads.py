@@ -89,3 +89,24 @@ def test_check_ifc_file_reads_the_declared_schema_of_real_files(shared_data: Pat
     assert check_ifc_file(ifc / "web-ifc-buildings/Office_A_20110811.ifc") == "IFC2X3"
     assert check_ifc_file(ifc / "web-ifc-buildings/IfcOpenHouse_IFC4.ifc") == "IFC4"
     assert check_ifc_file(ifc / "civilx64-ifc4x3-infra/Column_LR.ifc") == "IFC4X3_ADD2"
+
+
+def test_the_upload_check_and_the_converter_accept_the_same_schemas(tmp_path: Path) -> None:
+    from campata.ifc.errors import UnsupportedSchemaError
+    from campata.ifc.reader import check_ifc_file as converter_check
+
+    def spf(schema: str) -> Path:
+        path = tmp_path / f"{schema}.ifc"
+        path.write_text(f"ISO-10303-21;\nHEADER;\nFILE_SCHEMA(('{schema}'));\nENDSEC;\nDATA;\nENDSEC;\n"
+                        "END-ISO-10303-21;\n")
+        return path
+
+    for schema in ("IFC2X3", "IFC4", "IFC4X3_ADD2"):
+        assert check_ifc_file(spf(schema)) == converter_check(spf(schema)) == schema
+    # ifcopenshell has no schema named plain IFC4X3 (it writes IFC 4.3 files as IFC4X3_ADD2): refused
+    # at upload, not later by the parsing job.
+    for schema in ("IFC4X3", "IFC4X3_RC2", "IFC2X9"):
+        with pytest.raises(UnsupportedSchemaError):
+            check_ifc_file(spf(schema))
+        with pytest.raises(UnsupportedSchemaError):
+            converter_check(spf(schema))
