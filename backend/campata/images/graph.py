@@ -31,33 +31,16 @@ from __future__ import annotations
 
 import json
 
-from pyoxigraph import Literal, NamedNode
-
 from campata import vocab
 from campata.images.store import ImageRecord
+from campata.terms import double as _double
+from campata.terms import integer as _int
+from campata.terms import iri as _iri
+from campata.terms import string as _lit
+from campata.terms import typed as _typed
 
 C = vocab.CAMPATA
 RDF_JSON = vocab.RDF + "JSON"
-
-
-def _iri(value: str) -> str:
-    return str(NamedNode(value))
-
-
-def _lit(value: str) -> str:
-    return str(Literal(value))
-
-
-def _typed(value: str, datatype: str) -> str:
-    return str(Literal(value, datatype=NamedNode(datatype)))
-
-
-def _double(value: float) -> str:
-    return _typed(repr(float(value)), vocab.XSD + "double")
-
-
-def _int(value: int) -> str:
-    return _typed(str(int(value)), vocab.XSD + "integer")
 
 
 def image_triples(

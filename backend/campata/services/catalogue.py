@@ -14,34 +14,17 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from pyoxigraph import Literal, NamedNode
-
 from campata import vocab
 from campata.index import Extent, ModelRecord, SceneRecord
+from campata.terms import date_time as _datetime
+from campata.terms import double as _double
+from campata.terms import integer as _int
+from campata.terms import iri as _iri
+from campata.terms import string as _str
+from campata.terms import typed
 from campata.stores.graph.base import GraphStore
 
 C = vocab.CAMPATA
-_XSD = vocab.XSD
-
-
-def _iri(value: str) -> str:
-    return str(NamedNode(value))
-
-
-def _str(value: str) -> str:
-    return str(Literal(value))
-
-
-def _int(value: int) -> str:
-    return str(Literal(str(int(value)), datatype=NamedNode(_XSD + "integer")))
-
-
-def _double(value: float) -> str:
-    return str(Literal(repr(float(value)), datatype=NamedNode(_XSD + "double")))
-
-
-def _datetime(value: str) -> str:
-    return str(Literal(value, datatype=NamedNode(_XSD + "dateTime")))
 
 
 def georef_iri(model_id: str) -> str:
@@ -139,7 +122,7 @@ def model_triples(model: ModelRecord, source_url: str) -> list[str]:
         out.extend(_georef_triples(g, model.explicit_georeference))
     if model.extent:
         e = _iri(extent_iri(model.id))
-        wkt = str(Literal(extent_wkt(model.extent), datatype=NamedNode(vocab.GEO + "wktLiteral")))
+        wkt = typed(extent_wkt(model.extent), vocab.GEO + "wktLiteral")
         out += [
             f"{m} <{vocab.GEO}hasBoundingBox> {e} .",
             f"{e} <{vocab.RDF}type> <{vocab.GEO}Geometry> .",
