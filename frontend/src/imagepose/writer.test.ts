@@ -72,7 +72,11 @@ describe('orientation convention', () => {
         fc.double({ min: -179.9, max: 179.9, noNaN: true }),
         (h, p, r) => {
           const back = hprFromQuaternion(quaternionFromHpr(h, p, r));
-          expect(back.heading_deg).toBeCloseTo(h, 7);
+          // 2026-12-14: a heading of 0 came back as 359.99999999999994, the same direction; compare on
+          // the circle, not on the line.
+          const dHeading_deg = ((back.heading_deg - h + 540) % 360) - 180;
+          expect(Math.abs(dHeading_deg)).toBeLessThan(5e-8);
+          expect(back.heading_deg >= 0 && back.heading_deg < 360).toBe(true);
           expect(back.pitch_deg).toBeCloseTo(p, 7);
           expect(back.roll_deg).toBeCloseTo(r, 7);
         },
