@@ -4,20 +4,13 @@ import { BleFixDecoder } from '../src/rtk/decoder.ts';
 import { gnssLog, referenceDecode } from '../src/rtk/test-support.ts';
 import { parseSession } from '../src/session/read.ts';
 import type { BleRecord, FixRecord } from '../src/session/types.ts';
-import { EmulatedReceiver } from './support/emulated-receiver.ts';
-
-const NUS = '6e400001-b5a3-f393-e0a9-e50e24dcca9e';
-const NUS_RX = '6e400002-b5a3-f393-e0a9-e50e24dcca9e';
-const NUS_TX = '6e400003-b5a3-f393-e0a9-e50e24dcca9e';
+import { EmulatedReceiver, NUS_RECEIVER, NUS_TX } from './support/emulated-receiver.ts';
 
 test('the field receiver page pairs a receiver and downloads a session log that replays to the same fixes', async ({ browser, page }) => {
   await page.goto('/');
   const receiver = await EmulatedReceiver.create(browser, page, {
     address: '09:09:09:09:09:07', name: 'ZED-F9P field',
-    services: [{ uuid: NUS, characteristics: [
-      { uuid: NUS_TX, properties: { read: true, notify: true } },
-      { uuid: NUS_RX, properties: { write: true, writeWithoutResponse: true } },
-    ] }],
+    services: NUS_RECEIVER,
   });
   const log = gnssLog('gpsd-testlogs/ublox-zed-f9p-hp.log');
   const reference = referenceDecode('gpsd-testlogs/ublox-zed-f9p-hp.log');

@@ -2,11 +2,7 @@ import { expect, test } from '@playwright/test';
 import { spawn, type ChildProcessWithoutNullStreams } from 'node:child_process';
 import { createInterface } from 'node:readline';
 import { pythonExecutable } from '../src/rtk/test-support.ts';
-import { EmulatedReceiver } from './support/emulated-receiver.ts';
-
-const NUS = '6e400001-b5a3-f393-e0a9-e50e24dcca9e';
-const NUS_RX = '6e400002-b5a3-f393-e0a9-e50e24dcca9e';
-const NUS_TX = '6e400003-b5a3-f393-e0a9-e50e24dcca9e';
+import { EmulatedReceiver, NUS_RECEIVER, NUS_RX } from './support/emulated-receiver.ts';
 
 interface Relay { relay: string; token: string; caster: string; mountpoint: string; username: string; password: string; frames: string[] }
 
@@ -32,10 +28,7 @@ test('corrections from an NTRIP caster reach the receiver through the relay, byt
   await page.goto('/e2e/pages/rtk.html?mode=poll&chunk=244');
   const receiver = await EmulatedReceiver.create(browser, page, {
     address: '09:09:09:09:09:06', name: 'ZED-F9P rover',
-    services: [{ uuid: NUS, characteristics: [
-      { uuid: NUS_TX, properties: { read: true, notify: true } },
-      { uuid: NUS_RX, properties: { write: true, writeWithoutResponse: true } },
-    ] }],
+    services: NUS_RECEIVER,
   });
   await page.click('#connect');
   await expect(page.locator('#status')).toHaveAttribute('data-state', 'connected');

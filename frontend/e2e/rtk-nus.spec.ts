@@ -1,11 +1,7 @@
 import { expect, test } from '@playwright/test';
 import { BleFixDecoder } from '../src/rtk/decoder.ts';
 import { gnssLog, referenceDecode } from '../src/rtk/test-support.ts';
-import { EmulatedReceiver } from './support/emulated-receiver.ts';
-
-const NUS = '6e400001-b5a3-f393-e0a9-e50e24dcca9e';
-const NUS_RX = '6e400002-b5a3-f393-e0a9-e50e24dcca9e';
-const NUS_TX = '6e400003-b5a3-f393-e0a9-e50e24dcca9e';
+import { EmulatedReceiver, NUS, NUS_RECEIVER, NUS_RX, NUS_TX } from './support/emulated-receiver.ts';
 
 function chunks(bytes: Uint8Array, sizes: number[]): Uint8Array[] {
   const out: Uint8Array[] = [];
@@ -22,10 +18,7 @@ test('a NUS receiver streaming UBX gives the page the fixes pyubx2 decodes', asy
   await page.goto('/e2e/pages/rtk.html?fallback=150');
   const receiver = await EmulatedReceiver.create(browser, page, {
     address: '09:09:09:09:09:01', name: 'ZED-F9P NUS',
-    services: [{ uuid: NUS, characteristics: [
-      { uuid: NUS_TX, properties: { read: true, notify: true } },
-      { uuid: NUS_RX, properties: { write: true, writeWithoutResponse: true } },
-    ] }],
+    services: NUS_RECEIVER,
   });
   const log = gnssLog('gpsd-testlogs/ublox-zed-f9p-hp.log');
   const reference = referenceDecode('gpsd-testlogs/ublox-zed-f9p-hp.log');

@@ -1,9 +1,7 @@
 import { expect, test } from '@playwright/test';
 import { gnssLog, referenceDecode } from '../src/rtk/test-support.ts';
-import { EmulatedReceiver } from './support/emulated-receiver.ts';
+import { EmulatedReceiver, NUS, NUS_TX } from './support/emulated-receiver.ts';
 
-const NUS = '6e400001-b5a3-f393-e0a9-e50e24dcca9e';
-const NUS_TX = '6e400003-b5a3-f393-e0a9-e50e24dcca9e';
 
 test('a receiver that drops mid-sentence is reconnected with backoff and the stream resumes', async ({ browser, page }) => {
   await page.goto('/e2e/pages/rtk.html?mode=poll&poll=40&reconnect=400');

@@ -14,6 +14,17 @@ export interface CharacteristicSpec {
 export interface ServiceSpec { uuid: string; characteristics: CharacteristicSpec[] }
 
 export const CCCD = '00002902-0000-1000-8000-00805f9b34fb';
+
+// Nordic UART Service, stated here from Nordic's specification rather than imported from the code
+// under test: TX notifies the page, RX takes writes (corrections).
+export const NUS = '6e400001-b5a3-f393-e0a9-e50e24dcca9e';
+export const NUS_RX = '6e400002-b5a3-f393-e0a9-e50e24dcca9e';
+export const NUS_TX = '6e400003-b5a3-f393-e0a9-e50e24dcca9e';
+/** A receiver bridge exposing NUS with a readable/notifying TX and a writable RX. */
+export const NUS_RECEIVER: ServiceSpec[] = [{ uuid: NUS, characteristics: [
+  { uuid: NUS_TX, properties: { read: true, notify: true } },
+  { uuid: NUS_RX, properties: { write: true, writeWithoutResponse: true } },
+] }];
 /** HCI error code "Connection Failed to be Established" (Bluetooth Core Vol 2 Part D §1.3). */
 export const HCI_CONNECTION_FAILED = 0x3e;
 
