@@ -11,7 +11,10 @@ let relay: Relay;
 
 test.beforeAll(async () => {
   // A local caster serving a real base station's RTCM 3 log, and the platform's relay route.
-  server = spawn(pythonExecutable(), ['-m', 'campata.ntrip.testing'], { stdio: ['pipe', 'pipe', 'pipe'] });
+  // 2026-12-14: the caster used to send the whole log at once and then fall silent; on a loaded
+  // machine the page drained it slower than the relay's 30 s idle timeout, the relay took the
+  // caster for dead, reconnected and got the log twice. Paced like a live caster (~22 s), it is not.
+  server = spawn(pythonExecutable(), ['-m', 'campata.ntrip.testing', '--frame-interval-ms', '20'], { stdio: ['pipe', 'pipe', 'pipe'] });
   const firstLine = await new Promise<string>((resolve, reject) => {
     createInterface({ input: server.stdout }).once('line', resolve);
     server.once('exit', (code) => reject(new Error(`relay helper exited with ${code}`)));
@@ -25,6 +28,7 @@ test.afterAll(() => {
 });
 
 test('corrections from an NTRIP caster reach the receiver through the relay, byte for byte', async ({ browser, page }) => {
+  test.setTimeout(120_000);
   await page.goto('/e2e/pages/rtk.html?mode=poll&chunk=244');
   const receiver = await EmulatedReceiver.create(browser, page, {
     address: '09:09:09:09:09:06', name: 'ZED-F9P rover',
@@ -39,7 +43,7 @@ test('corrections from an NTRIP caster reach the receiver through the relay, byt
       url: r.relay, token: r.token, caster: r.caster, mountpoint: r.mountpoint, username: r.username, password: r.password, version: 2,
     });
   }, relay);
-  await expect.poll(() => receiver.writes(NUS_RX).reduce((n, w) => n + w.length, 0), { timeout: 45_000 }).toBe(expected.length);
+  await expect.poll(() => receiver.writes(NUS_RX).reduce((n, w) => n + w.length, 0), { timeout: 90_000 }).toBe(expected.length);
   expect(Buffer.concat(receiver.writes(NUS_RX)).equals(expected)).toBe(true);
   expect(Math.max(...receiver.writes(NUS_RX).map((w) => w.length))).toBeLessThanOrEqual(244);
   const relayStatus = await page.evaluate(() => window.campataRtk.relay?.status);

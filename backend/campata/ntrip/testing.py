@@ -64,7 +64,7 @@ class LocalCaster:
     drop_mountpoint: str = DROP_MOUNTPOINT
     drop_after_frames: int = DROP_AFTER_FRAMES
     frame_interval_s: float = 0.0
-    """When > 0, the main mountpoint sends one frame at a time at this interval (benchmarks)."""
+    """When > 0, the main mountpoint sends one frame at a time at this interval, as a live caster does."""
     sent_at: list[float] = field(default_factory=list)
     """time.perf_counter() just before each paced frame was handed to the socket."""
     _loop: asyncio.AbstractEventLoop | None = None
@@ -247,14 +247,21 @@ class LocalRelay:
 
 def main() -> None:
     """Serves a local caster (the real RTCM log) and the relay until stdin closes; prints one JSON
-    line with their addresses, the caster credentials and an inspector token (browser tests)."""
+    line with their addresses, the caster credentials and an inspector token (browser tests).
+
+    ``--frame-interval-ms N`` paces the log one frame every N ms, as a live caster streams, so a
+    consumer slower than the relay's idle timeout (30 s) is not mistaken for a silent caster."""
+    import argparse
     import json
     import os
     import sys
     import tempfile
 
+    parser = argparse.ArgumentParser(prog="python -m campata.ntrip.testing")
+    parser.add_argument("--frame-interval-ms", type=float, default=0.0)
+    args = parser.parse_args()
     shared = Path(os.environ.get("CAMPATA_SHARED_DATA", Path(__file__).resolve().parents[3].parent / "shared" / "data"))
-    caster = LocalCaster(read_rtcm_frames(shared / RTCM_LOG))
+    caster = LocalCaster(read_rtcm_frames(shared / RTCM_LOG), frame_interval_s=args.frame_interval_ms / 1000)
     caster.start()
     with tempfile.TemporaryDirectory(prefix="campata-relay-") as tmp:
         relay = LocalRelay(Path(tmp) / "data", casters=caster.address)
