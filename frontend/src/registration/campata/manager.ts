@@ -27,6 +27,7 @@ import { VioTrack } from '../track.ts';
 import { EnuFrame } from '../../geo/wgs84.ts';
 import { UndulationTracker, gateFixNumbers, gateXr, makeTransform, notYet, registeredOutput, viewerToEnu } from '../common.ts';
 import { allocDriftInput, solveAlignment, solveAlignmentDrift, type DriftAlignment, type DriftInput, type YawPrior } from './align.ts';
+import { I_D, I_P, I_YAW, RegistrationFilter, type FilterEpoch, type FixMeasurement } from './filter.ts';
 
 export interface CampataOptions {
   /** Fixes with a larger hAcc are not used (1-sigma, metres). Default 0.1. */
@@ -57,10 +58,18 @@ export interface CampataOptions {
   verticalWindowFraction: number;
   /** Distance over which the drift direction wanders by one radian squared, metres. Default 500. */
   driftDirectionLength_m: number;
-  /** VIO yaw random walk, degrees per sqrt(metre walked). Default 0.05. */
+  /** VIO yaw random walk, degrees per sqrt(metre walked). Default 0.02. */
   yawRandomWalk_deg_per_sqrt_m: number;
-  /** Correlation time of GNSS errors, seconds: fixes within it are not independent, so the reported sigmas count N_eff = 1 + span/τ of them. Default 20. */
+  /** VIO yaw random walk in time, degrees per sqrt(second) (gyro bias, standing still). Default 0.01. */
+  yawRandomWalk_deg_per_sqrt_s: number;
+  /** Correlation length of the vertical VIO drift rate, metres walked. Default 200. */
+  driftVerticalLength_m: number;
+  /** White noise of each fix besides the receiver's correlated error (VIO frame noise, residual latency), metres per axis. Default 0.003. */
+  fixWhiteNoise_m: number;
+  /** Correlation time of GNSS errors as the window solve counts them before the first registration, seconds: fixes within it are not independent, so its sigmas count N_eff = 1 + span/τ of them. Default 20 (short: it only gates the first registration). */
   gnssCorrelation_s: number;
+  /** Correlation time of RTK fixed errors in the filter's receiver-error state (first-order Gauss-Markov), seconds. Default 60. */
+  receiverErrorCorrelation_s: number;
   /** Residual gate against the predicted track, in sigmas. Default 5. */
   outlierGate: number;
   /** Residual floor of the gate, metres (VIO frame noise, antenna offset). Default 0.05. */
@@ -118,8 +127,12 @@ export const CAMPATA_DEFAULTS: Readonly<CampataOptions> = Object.freeze({
   driftVerticalFraction: 0.003,
   verticalWindowFraction: 0.003,
   driftDirectionLength_m: 500,
-  yawRandomWalk_deg_per_sqrt_m: 0.05,
+  yawRandomWalk_deg_per_sqrt_m: 0.02,
+  yawRandomWalk_deg_per_sqrt_s: 0.01,
+  driftVerticalLength_m: 200,
+  fixWhiteNoise_m: 0.003,
   gnssCorrelation_s: 20,
+  receiverErrorCorrelation_s: 60,
   outlierGate: 5,
   outlierFloor_m: 0.05,
   cauchyScale: 3,
@@ -154,6 +167,10 @@ interface WindowFix {
   enu: number[];
   hacc: number;
   vacc: number;
+  /** RTK fixed (errors correlated in time) rather than float, DGPS or single. */
+  fixed: boolean;
+  /** The epoch on the device clock (GNSS time plus the clock offset, else arrival), seconds. */
+  tEpoch: number;
   state: FixState;
   /** Held back by the residual gate (a suspected lie), not merely after an outage. */
   suspect: boolean;
@@ -328,6 +345,13 @@ export class CampataRegistration implements RegistrationEstimator {
       this.solution = { ...this.solution, yaw_rad: this.target.yaw, tx: this.target.tx, ty: this.target.ty, tz: this.target.tz };
     }
     this.refreshVio();
+    if (this.filter) {
+      const o = this.options;
+      this.filterFollowsVio(phi);
+      this.filter.inflate(I_YAW, (o.bridgeYawSigma_deg * DEG) ** 2);
+      for (let i = 0; i < 3; i++) this.filter.inflate(I_P + i, o.bridgeSigma_m ** 2);
+      this.targetFromFilter();
+    }
     // A bridge over lost tracking is good to a few centimetres and a fraction of a degree, and the
     // new tracking session drifts afresh: fixes from before it count for less.
     const here = levelOfXr(firstNew.position.x, firstNew.position.y, firstNew.position.z, [0, 0, 0]);
@@ -381,6 +405,8 @@ export class CampataRegistration implements RegistrationEstimator {
       enu,
       hacc: Math.max(hacc, 0.005),
       vacc: Math.max(vacc, 0.008),
+      fixed: accScale === 1,
+      tEpoch: r.t,
       state: 'accepted',
       suspect: false,
       robust: 1,
@@ -395,13 +421,26 @@ export class CampataRegistration implements RegistrationEstimator {
     let verdict: FeedResult = ACCEPTED;
     const sol = this.target;
     if (sol && this.registered) {
-      const c = Math.cos(sol.yaw), s = Math.sin(sol.yaw);
-      const px = c * f.a[0]! - s * f.a[1]! + sol.tx + sol.dx * (f.s - sol.sRef);
-      const py = s * f.a[0]! + c * f.a[1]! + sol.ty + sol.dy * (f.s - sol.sRef);
-      const res = Math.hypot(f.enu[0]! - px, f.enu[1]! - py);
-      const sPred = this.predictedSigmaPos(f.s);
-      const gate = o.outlierGate * Math.hypot(f.hacc, sPred, o.outlierFloor_m);
-      const afterOutage = sPred > 0.1;
+      let res: number, gate: number, afterOutage: boolean;
+      const inn = this.filter ? this.filter.predict(this.epochOf(f), this.measurementOf(f)) : null;
+      if (inn) {
+        // Mahalanobis distance of the innovation, its covariance widened by the residual floor.
+        const fl = o.outlierFloor_m * o.outlierFloor_m;
+        const sxx = inn.sxx + fl, syy = inn.syy + fl;
+        const det = sxx * syy - inn.sxy * inn.sxy;
+        const d2 = (syy * inn.dx * inn.dx - 2 * inn.sxy * inn.dx * inn.dy + sxx * inn.dy * inn.dy) / det;
+        res = Math.hypot(inn.dx, inn.dy);
+        gate = res * (o.outlierGate / Math.sqrt(Math.max(d2, 1e-12)));
+        afterOutage = Math.sqrt(Math.max(0, inn.sxx + inn.syy - f.hacc * f.hacc)) > 0.1;
+      } else {
+        const c = Math.cos(sol.yaw), s = Math.sin(sol.yaw);
+        const px = c * f.a[0]! - s * f.a[1]! + sol.tx + sol.dx * (f.s - sol.sRef);
+        const py = s * f.a[0]! + c * f.a[1]! + sol.ty + sol.dy * (f.s - sol.sRef);
+        res = Math.hypot(f.enu[0]! - px, f.enu[1]! - py);
+        const sPred = this.predictedSigmaPos(f.s);
+        gate = o.outlierGate * Math.hypot(f.hacc, sPred, o.outlierFloor_m);
+        afterOutage = sPred > 0.1;
+      }
       if (res > gate || afterOutage) {
         f.state = 'pending';
         f.suspect = res > gate;
@@ -420,6 +459,7 @@ export class CampataRegistration implements RegistrationEstimator {
   /** Fill f.a / f.s from the track at the fix epoch for the current latency. */
   private vioAt(f: WindowFix): boolean {
     const tBase = Number.isFinite(f.gnss_s) && Number.isFinite(this.clockOffset_s) ? f.gnss_s + this.clockOffset_s : f.tArrival;
+    f.tEpoch = tBase;
     const s = this.s4;
     if (!this.track.at(tBase - this.latency_s, s)) {
       f.a[0] = f.a[1] = f.a[2] = Number.NaN;
@@ -497,6 +537,14 @@ export class CampataRegistration implements RegistrationEstimator {
       } else f.state = 'outlier';
     }
     for (const f of pend) f.state = 'accepted';
+    if (this.filter) {
+      if (suspect) {
+        // The track, not the receiver, was wrong for longer than a multipath episode lasts.
+        for (let i = 0; i < 3; i++) this.filter.inflate(I_P + i, i < 2 ? shift * shift : shiftV * shiftV);
+        this.filter.resetReceiverError();
+      }
+      for (let i = pend.length - 1; i > 0; i--) this.filterUpdate(pend[i]!);
+    }
     this.onAccepted(pend[0]!);
     return true;
   }
@@ -510,8 +558,101 @@ export class CampataRegistration implements RegistrationEstimator {
       this.acceptedSinceLatency = 0;
       this.estimateLatency();
     }
-    this.solve(true);
+    if (this.filter) {
+      this.filterUpdate(f);
+    } else {
+      this.solve(true);
+      if (this.registered) this.startFilter();
+    }
     this.updateMode(this.lastXrT);
+  }
+
+  // ---------------------------------------------------------------- filter
+
+  private filter: RegistrationFilter | null = null;
+  /** The fix the filter's state is at (its VIO position follows latency changes and resets). */
+  private filterFix: WindowFix | null = null;
+
+  private epochOf(f: WindowFix): FilterEpoch {
+    return { a: f.a, s: f.s, t: f.tEpoch };
+  }
+
+  private measurementOf(f: WindowFix): FixMeasurement {
+    return {
+      g: f.enu,
+      sigH: f.hacc / Math.SQRT2,
+      sigV: f.vacc,
+      correlated: f.fixed,
+      whiteVar: this.options.fixWhiteNoise_m ** 2,
+    };
+  }
+
+  /**
+   * Registered by the window solve: run the filter from the window's first accepted fix, its yaw
+   * linearised at the solve's and its position, drift and receiver error from their priors.
+   */
+  private startFilter(): void {
+    const o = this.options;
+    const sol = this.solution;
+    if (!sol) return;
+    const acc = this.window.filter((f) => f.state === 'accepted' && Number.isFinite(f.a[0]!));
+    if (!acc.length) return;
+    const filter = new RegistrationFilter({
+      yawPerSqrtS_rad: o.yawRandomWalk_deg_per_sqrt_s * DEG,
+      yawPerSqrtM_rad: o.yawRandomWalk_deg_per_sqrt_m * DEG,
+      driftRateVarPerM: (o.driftFraction * o.driftFraction) / (2 * o.driftDirectionLength_m),
+      driftVerticalSd: o.driftVerticalFraction,
+      driftVerticalLength_m: o.driftVerticalLength_m,
+      gnssCorrelation_s: o.receiverErrorCorrelation_s,
+      stepVarPerM: 1e-6,
+      stepVarPerS: 0,
+    });
+    const first = acc[0]!;
+    filter.init(sol.yaw_rad, Math.max(sol.cov[0]! * 4, (1 * DEG) ** 2), first.enu, 1, (o.driftFraction * o.driftFraction) / 2, this.epochOf(first));
+    this.filter = filter;
+    this.filterFix = first;
+    filter.predict(this.epochOf(first), null);
+    filter.commit(this.measurementOf(first));
+    for (let i = 1; i < acc.length; i++) this.filterUpdate(acc[i]!);
+  }
+
+  /** The XR frame turned by φ (a bridged reset) or the latency changed: the filter's epoch takes its fix's new VIO position. */
+  private filterFollowsVio(phi: number): void {
+    const ff = this.filterFix;
+    if (!this.filter || !ff) return;
+    if (!Number.isFinite(ff.a[0]!)) this.vioAt(ff);
+    if (Number.isFinite(ff.a[0]!)) this.filter.reframe(phi, ff.a);
+    else this.filter.reframe(phi, this.filter.epoch.a);
+  }
+
+  private filterUpdate(f: WindowFix): void {
+    const filter = this.filter!;
+    filter.predict(this.epochOf(f), null);
+    filter.commit(this.measurementOf(f));
+    this.filterFix = f;
+    this.targetFromFilter();
+  }
+
+  /** The target transform and the sigmas at the filter's epoch. */
+  private targetFromFilter(): void {
+    const filter = this.filter!;
+    const x = filter.x;
+    const e = filter.epoch;
+    const yaw = x[I_YAW]!;
+    const c = Math.cos(yaw), s = Math.sin(yaw);
+    this.target = {
+      yaw,
+      tx: x[I_P]! - (c * e.a[0]! - s * e.a[1]!),
+      ty: x[I_P + 1]! - (s * e.a[0]! + c * e.a[1]!),
+      tz: x[I_P + 2]! - e.a[2]!,
+      dx: -x[I_D]!,
+      dy: -x[I_D + 1]!,
+      dz: -x[I_D + 2]!,
+      sRef: e.s,
+    };
+    this.sigmaHeadingAtFix_rad = Math.min(Math.PI, Math.sqrt(Math.max(0, filter.variance(I_YAW))));
+    this.sigmaPosAtFix_m = Math.sqrt(Math.max(0, filter.variance(I_P) + filter.variance(I_P + 1)));
+    this.sigmaAltAtFix_m = Math.sqrt(Math.max(0, filter.variance(I_P + 2)));
   }
 
   // ---------------------------------------------------------------- solve
@@ -730,6 +871,10 @@ export class CampataRegistration implements RegistrationEstimator {
     const improvement = ((c0 - bestC) * nEff) / acc.length;
     this.latency_s = improvement > 4 ? Math.min(o.maxLatency_s, Math.max(0, best)) : current;
     this.refreshVio();
+    if (this.filter && this.latency_s !== current) {
+      this.filterFollowsVio(0);
+      this.targetFromFilter();
+    }
   }
 
   // ---------------------------------------------------------------- per frame

@@ -1,0 +1,287 @@
+/**
+ * The `campata` estimator's recursive core: an extended Kalman filter on the XR-to-ENU registration
+ * that models the two error sources that limit it, each as the process it is, instead of treating
+ * the fixes as independent points on a rigid track.
+ *
+ * State (at the GNSS epoch of the latest fix taken, ENU metres and radians):
+ *   0     θ           yaw of the level VIO frame against ENU (random walk in time and distance walked)
+ *   1-3   p           the device's true ENU position
+ *   4-6   D           VIO drift rate in ENU (metres of error per metre walked): horizontal a random
+ *                     walk in distance (the drift direction wanders), vertical first-order
+ *                     Gauss-Markov in distance
+ *   7-9   z           the receiver's error, per axis, in units of its reported sigma: first-order
+ *                     Gauss-Markov in time (RTK fixed errors are correlated over tens of seconds)
+ *
+ * Propagation from one fix epoch to the next, with Δa the VIO displacement (level frame) and Δs the
+ * distance walked between them: p' = p + R(θ) Δa − D Δs (VIO reports the true motion plus D per
+ * metre; Brown & Hwang, *Introduction to Random Signals and Applied Kalman Filtering*, 4th ed.,
+ * ch. 7 for the error-state form and eq. 4.2.26 for the Gauss-Markov transition). Measurement of an
+ * RTK fixed solution: g = p + diag(hAcc/√2, hAcc/√2, vAcc) z + v, v white (VIO frame noise, residual
+ * latency); float/DGPS/single solutions are taken as white noise of their (scaled) accuracy.
+ *
+ * Why this beats the window solve on the same data: consecutive fixes share most of their error, so
+ * their differences carry the track's shape (and with it the heading) far more precisely than their
+ * absolute positions; a rigid fit that weights them as independent spends that information on
+ * averaging an error that does not average out within a correlation time.
+ *
+ * Allocation-free after construction: dense 10x10 arithmetic in Float64Arrays.
+ */
+
+export const N = 10;
+export const I_YAW = 0;
+export const I_P = 1;
+export const I_D = 4;
+export const I_Z = 7;
+
+export interface FilterNoise {
+  /** Yaw random walk per sqrt(second), radians. */
+  yawPerSqrtS_rad: number;
+  /** Yaw random walk per sqrt(metre walked), radians. */
+  yawPerSqrtM_rad: number;
+  /** Horizontal drift-rate random walk, per-axis variance per metre walked. */
+  driftRateVarPerM: number;
+  /** Vertical drift rate: SD and correlation length (metres walked). */
+  driftVerticalSd: number;
+  driftVerticalLength_m: number;
+  /** Correlation time of the receiver's RTK fixed errors, seconds. */
+  gnssCorrelation_s: number;
+  /** White position noise of the VIO per step, variance per metre walked and per second, m^2. */
+  stepVarPerM: number;
+  stepVarPerS: number;
+}
+
+export interface FilterEpoch {
+  /** Level-frame VIO position at the epoch (x, y horizontal, z up), metres. */
+  a: number[];
+  /** Distance walked at the epoch, metres. */
+  s: number;
+  /** Epoch time on the device clock, seconds. */
+  t: number;
+}
+
+export interface Innovation {
+  /** Measured minus predicted, ENU metres. */
+  dx: number;
+  dy: number;
+  dz: number;
+  /** Horizontal innovation covariance (2x2, symmetric) and vertical variance, m^2. */
+  sxx: number;
+  sxy: number;
+  syy: number;
+  szz: number;
+  /** Horizontal Mahalanobis distance squared. */
+  d2h: number;
+}
+
+export interface FixMeasurement {
+  g: number[];
+  /** Per-axis horizontal and vertical 1-sigma of the receiver's error, metres. */
+  sigH: number;
+  sigV: number;
+  /** Errors correlated in time (RTK fixed) or white (float, DGPS, single). */
+  correlated: boolean;
+  /** White noise added to each axis, m^2. */
+  whiteVar: number;
+}
+
+export class RegistrationFilter {
+  readonly x = new Float64Array(N);
+  readonly P = new Float64Array(N * N);
+  readonly epoch: FilterEpoch = { a: [0, 0, 0], s: 0, t: 0 };
+  private readonly xp = new Float64Array(N);
+  private readonly Pp = new Float64Array(N * N);
+  private readonly F = new Float64Array(N * N);
+  private readonly T = new Float64Array(N * N);
+  private readonly ph = new Float64Array(N);
+  private predicted: FilterEpoch = { a: [0, 0, 0], s: 0, t: 0 };
+
+  constructor(private readonly noise: FilterNoise) {}
+
+  /** Start at an epoch: yaw (with its variance), position (variance per axis), drift and receiver errors from their priors. */
+  init(yaw: number, varYaw: number, p: number[], varP: number, driftVarH: number, epoch: FilterEpoch): void {
+    this.x.fill(0);
+    this.P.fill(0);
+    this.x[I_YAW] = yaw;
+    this.P[I_YAW * N + I_YAW] = varYaw;
+    for (let i = 0; i < 3; i++) {
+      this.x[I_P + i] = p[i]!;
+      this.P[(I_P + i) * N + I_P + i] = varP;
+      this.P[(I_Z + i) * N + I_Z + i] = 1;
+    }
+    this.P[I_D * N + I_D] = driftVarH;
+    this.P[(I_D + 1) * N + I_D + 1] = driftVarH;
+    this.P[(I_D + 2) * N + I_D + 2] = this.noise.driftVerticalSd ** 2;
+    copyEpoch(epoch, this.epoch);
+  }
+
+  /**
+   * Predict the state at `to` into the scratch buffers (the filter itself is unchanged until
+   * {@link commit}); returns the innovation of `m` against that prediction.
+   */
+  predict(to: FilterEpoch, m: FixMeasurement | null): Innovation | null {
+    const nz = this.noise;
+    const x = this.x, xp = this.xp, F = this.F;
+    const e = this.epoch;
+    const dax = to.a[0]! - e.a[0]!, day = to.a[1]! - e.a[1]!, daz = to.a[2]! - e.a[2]!;
+    const ds = Math.max(0, to.s - e.s);
+    const dt = Math.max(0, to.t - e.t);
+    const c = Math.cos(x[I_YAW]!), s = Math.sin(x[I_YAW]!);
+    const bx = c * dax - s * day, by = s * dax + c * day;
+    const phiV = Math.exp(-ds / nz.driftVerticalLength_m);
+    const phiZ = Math.exp(-dt / nz.gnssCorrelation_s);
+    xp.set(x);
+    xp[I_P] = x[I_P]! + bx - x[I_D]! * ds;
+    xp[I_P + 1] = x[I_P + 1]! + by - x[I_D + 1]! * ds;
+    xp[I_P + 2] = x[I_P + 2]! + daz - x[I_D + 2]! * ds;
+    xp[I_D + 2] = phiV * x[I_D + 2]!;
+    for (let i = 0; i < 3; i++) xp[I_Z + i] = phiZ * x[I_Z + i]!;
+
+    F.fill(0);
+    for (let i = 0; i < N; i++) F[i * N + i] = 1;
+    F[I_P * N + I_YAW] = -by;
+    F[(I_P + 1) * N + I_YAW] = bx;
+    for (let i = 0; i < 3; i++) F[(I_P + i) * N + I_D + i] = -ds;
+    F[(I_D + 2) * N + I_D + 2] = phiV;
+    for (let i = 0; i < 3; i++) F[(I_Z + i) * N + I_Z + i] = phiZ;
+    // Pp = F P F^T + Q
+    const P = this.P, Pp = this.Pp, T = this.T;
+    for (let i = 0; i < N; i++) {
+      for (let j = 0; j < N; j++) {
+        let acc = 0;
+        for (let k = 0; k < N; k++) {
+          const f = F[i * N + k]!;
+          if (f !== 0) acc += f * P[k * N + j]!;
+        }
+        T[i * N + j] = acc;
+      }
+    }
+    for (let i = 0; i < N; i++) {
+      for (let j = 0; j < N; j++) {
+        let acc = 0;
+        for (let k = 0; k < N; k++) {
+          const f = F[j * N + k]!;
+          if (f !== 0) acc += T[i * N + k]! * f;
+        }
+        Pp[i * N + j] = acc;
+      }
+    }
+    Pp[I_YAW * N + I_YAW] = Pp[I_YAW * N + I_YAW]! + nz.yawPerSqrtS_rad ** 2 * dt + nz.yawPerSqrtM_rad ** 2 * ds;
+    const qStep = nz.stepVarPerM * ds + nz.stepVarPerS * dt;
+    for (let i = 0; i < 3; i++) Pp[(I_P + i) * N + I_P + i] = Pp[(I_P + i) * N + I_P + i]! + qStep;
+    Pp[I_D * N + I_D] = Pp[I_D * N + I_D]! + nz.driftRateVarPerM * ds;
+    Pp[(I_D + 1) * N + I_D + 1] = Pp[(I_D + 1) * N + I_D + 1]! + nz.driftRateVarPerM * ds;
+    Pp[(I_D + 2) * N + I_D + 2] = Pp[(I_D + 2) * N + I_D + 2]! + nz.driftVerticalSd ** 2 * (1 - phiV * phiV);
+    for (let i = 0; i < 3; i++) Pp[(I_Z + i) * N + I_Z + i] = Pp[(I_Z + i) * N + I_Z + i]! + (1 - phiZ * phiZ);
+    copyEpoch(to, this.predicted);
+    return m ? this.innovation(m) : null;
+  }
+
+  /** Innovation of `m` against the latest prediction. */
+  private innovation(m: FixMeasurement): Innovation {
+    const xp = this.xp, Pp = this.Pp;
+    const hx = m.correlated ? m.sigH : 0, hz = m.correlated ? m.sigV : 0;
+    const rh = m.whiteVar + (m.correlated ? 0 : m.sigH * m.sigH);
+    const rv = m.whiteVar + (m.correlated ? 0 : m.sigV * m.sigV);
+    const px = I_P, py = I_P + 1, pz = I_P + 2, zx = I_Z, zy = I_Z + 1, zz = I_Z + 2;
+    // S = H Pp H^T + R with H rows [p_i + h z_i].
+    const cov = (i: number, zi: number, j: number, zj: number, hi: number, hj: number): number =>
+      Pp[i * N + j]! + hi * Pp[zi * N + j]! + hj * Pp[i * N + zj]! + hi * hj * Pp[zi * N + zj]!;
+    const sxx = cov(px, zx, px, zx, hx, hx) + rh;
+    const syy = cov(py, zy, py, zy, hx, hx) + rh;
+    const sxy = cov(px, zx, py, zy, hx, hx);
+    const szz = cov(pz, zz, pz, zz, hz, hz) + rv;
+    const dx = m.g[0]! - (xp[px]! + hx * xp[zx]!);
+    const dy = m.g[1]! - (xp[py]! + hx * xp[zy]!);
+    const dz = m.g[2]! - (xp[pz]! + hz * xp[zz]!);
+    const det = sxx * syy - sxy * sxy;
+    const d2h = det > 0 ? (syy * dx * dx - 2 * sxy * dx * dy + sxx * dy * dy) / det : Infinity;
+    return { dx, dy, dz, sxx, sxy, syy, szz, d2h };
+  }
+
+  /** Take the prediction as the state (a step with no measurement) . */
+  commitPrediction(): void {
+    this.x.set(this.xp);
+    this.P.set(this.Pp);
+    copyEpoch(this.predicted, this.epoch);
+  }
+
+  /** Take the prediction and update it with `m` (three scalar updates: the axes' noises are independent). */
+  commit(m: FixMeasurement): void {
+    this.commitPrediction();
+    const hh = m.correlated ? m.sigH : 0, hv = m.correlated ? m.sigV : 0;
+    const rh = m.whiteVar + (m.correlated ? 0 : m.sigH * m.sigH);
+    const rv = m.whiteVar + (m.correlated ? 0 : m.sigV * m.sigV);
+    for (let axis = 0; axis < 3; axis++) {
+      const h = axis < 2 ? hh : hv;
+      this.scalarUpdate(I_P + axis, I_Z + axis, h, m.g[axis]!, axis < 2 ? rh : rv);
+    }
+  }
+
+  /** Measurement y = x[i] + h x[j] + v, var(v) = r. */
+  private scalarUpdate(i: number, j: number, h: number, y: number, r: number): void {
+    const x = this.x, P = this.P, ph = this.ph;
+    for (let k = 0; k < N; k++) ph[k] = P[k * N + i]! + h * P[k * N + j]!;
+    const s = ph[i]! + h * ph[j]! + r;
+    if (!(s > 0)) return;
+    const nu = y - (x[i]! + h * x[j]!);
+    for (let k = 0; k < N; k++) x[k] = x[k]! + (ph[k]! / s) * nu;
+    for (let a = 0; a < N; a++) {
+      const ka = ph[a]! / s;
+      if (ka === 0) continue;
+      for (let b = 0; b < N; b++) P[a * N + b] = P[a * N + b]! - ka * ph[b]!;
+    }
+    // Keep P symmetric against round-off.
+    for (let a = 0; a < N; a++) {
+      for (let b = a + 1; b < N; b++) {
+        const v = 0.5 * (P[a * N + b]! + P[b * N + a]!);
+        P[a * N + b] = v;
+        P[b * N + a] = v;
+      }
+    }
+  }
+
+  /** Add variance to a state (an event the model does not otherwise explain: a bridged reset, a re-anchor). */
+  inflate(i: number, variance: number): void {
+    this.P[i * N + i] = this.P[i * N + i]! + variance;
+  }
+
+  /** Forget what is known about the receiver's current error (after a re-anchor on a persistent offset). */
+  resetReceiverError(): void {
+    for (let i = I_Z; i < I_Z + 3; i++) {
+      this.x[i] = 0;
+      for (let k = 0; k < N; k++) {
+        this.P[i * N + k] = 0;
+        this.P[k * N + i] = 0;
+      }
+      this.P[i * N + i] = 1;
+    }
+  }
+
+  /** Re-express the state after the XR frame turned by φ about the vertical (yaw' = yaw − φ) and the epoch's VIO position moved. */
+  reframe(phi: number, a: number[]): void {
+    this.x[I_YAW] = this.x[I_YAW]! - phi;
+    this.epoch.a[0] = a[0]!;
+    this.epoch.a[1] = a[1]!;
+    this.epoch.a[2] = a[2]!;
+  }
+
+  get yaw(): number {
+    return this.x[I_YAW]!;
+  }
+
+  variance(i: number): number {
+    return this.P[i * N + i]!;
+  }
+
+  covariance(i: number, j: number): number {
+    return this.P[i * N + j]!;
+  }
+}
+
+function copyEpoch(from: FilterEpoch, to: FilterEpoch): void {
+  to.a[0] = from.a[0]!;
+  to.a[1] = from.a[1]!;
+  to.a[2] = from.a[2]!;
+  to.s = from.s;
+  to.t = from.t;
+}
