@@ -1,14 +1,16 @@
 /**
- * `campata-replay SESSION.jsonl [--estimator paper|campata] [--out FILE]`: replays a session log
- * through a registration estimator and writes one JSON line per XR record (to FILE or stdout).
+ * `campata-replay SESSION.jsonl [--estimator paper|campata] [--option NAME=VALUE ...] [--out FILE]`:
+ * replays a session log through a registration estimator and writes one JSON line per XR record (to
+ * FILE or stdout). `--option` overrides one of the estimator's numeric options (CAMPATA_DEFAULTS,
+ * PAPER_DEFAULTS), for studies of its settings.
  * Exit codes: 0 done, 1 the log cannot be read (message names the line), 2 bad arguments.
  */
 import { readFileSync, writeFileSync } from 'node:fs';
 import { parseSession, SessionParseError } from '../session/read.ts';
-import { ESTIMATORS, type EstimatorName } from '../registration/index.ts';
+import { CAMPATA_DEFAULTS, ESTIMATORS, PAPER_DEFAULTS, type EstimatorName } from '../registration/index.ts';
 import { replaySession, type ReplayLine } from './replay.ts';
 
-const USAGE = 'usage: campata-replay SESSION.jsonl [--estimator paper|campata] [--out FILE]';
+const USAGE = 'usage: campata-replay SESSION.jsonl [--estimator paper|campata] [--option NAME=VALUE ...] [--out FILE]';
 
 export interface CliIo {
   stdout: (s: string) => void;
@@ -19,6 +21,7 @@ export function main(argv: readonly string[], io: CliIo = { stdout: (s) => proce
   let input: string | null = null;
   let estimator: EstimatorName = 'campata';
   let out: string | null = null;
+  const options: [string, string][] = [];
   for (let i = 0; i < argv.length; i++) {
     const a = argv[i]!;
     if (a === '--help' || a === '-h') {
@@ -38,6 +41,14 @@ export function main(argv: readonly string[], io: CliIo = { stdout: (s) => proce
         return 2;
       }
       out = v;
+    } else if (a === '--option' || a.startsWith('--option=')) {
+      const v = a.startsWith('--option=') ? a.slice('--option='.length) : argv[++i];
+      const eq = v ? v.indexOf('=') : -1;
+      if (!v || eq <= 0) {
+        io.stderr(`campata-replay: --option needs NAME=VALUE\n${USAGE}\n`);
+        return 2;
+      }
+      options.push([v.slice(0, eq), v.slice(eq + 1)]);
     } else if (a.startsWith('-')) {
       io.stderr(`campata-replay: unknown option ${a}\n${USAGE}\n`);
       return 2;
@@ -51,6 +62,20 @@ export function main(argv: readonly string[], io: CliIo = { stdout: (s) => proce
   if (input === null) {
     io.stderr(USAGE + '\n');
     return 2;
+  }
+  const defaults: Readonly<Record<string, unknown>> = estimator === 'paper' ? PAPER_DEFAULTS : CAMPATA_DEFAULTS;
+  const overrides: Record<string, number> = {};
+  for (const [name, text] of options) {
+    const value = Number(text);
+    if (typeof defaults[name] !== 'number') {
+      io.stderr(`campata-replay: ${estimator} has no numeric option ${name} (known: ${Object.keys(defaults).filter((k) => typeof defaults[k] === 'number').join(', ')})\n`);
+      return 2;
+    }
+    if (text.trim() === '' || !Number.isFinite(value)) {
+      io.stderr(`campata-replay: --option ${name} needs a finite number, got ${JSON.stringify(text)}\n`);
+      return 2;
+    }
+    overrides[name] = value;
   }
   let text: string;
   try {
@@ -74,7 +99,7 @@ export function main(argv: readonly string[], io: CliIo = { stdout: (s) => proce
     io.stderr(`campata-replay: skipped ${parsed.invalid.length} schema-invalid record(s) (${first}${parsed.invalid.length > 5 ? '; ...' : ''})\n`);
   }
   const chunks: string[] = [];
-  const stats = replaySession(parsed.records, estimator, (l: ReplayLine) => chunks.push(JSON.stringify(l)));
+  const stats = replaySession(parsed.records, estimator, (l: ReplayLine) => chunks.push(JSON.stringify(l)), overrides);
   if (stats.source === 'none') io.stderr('campata-replay: the log has neither ble nor fix records: no registration possible\n');
   const body = chunks.length ? chunks.join('\n') + '\n' : '';
   if (out) writeFileSync(out, body);
