@@ -19,10 +19,12 @@
  * RTK fixed solution: g = p + diag(hAcc/√2, hAcc/√2, vAcc) z + v, v white (VIO frame noise, residual
  * latency); float/DGPS/single solutions are taken as white noise of their (scaled) accuracy.
  *
- * Why this beats the window solve on the same data: consecutive fixes share most of their error, so
- * their differences carry the track's shape (and with it the heading) far more precisely than their
- * absolute positions; a rigid fit that weights them as independent spends that information on
- * averaging an error that does not average out within a correlation time.
+ * What the model buys over a rigid fit of the window taken as independent points: consecutive fixes
+ * share most of their error, and a fit that counts them as independent is several times too sure of
+ * its heading and position (so it gates, blends and reports on the wrong scale) and lets a slow
+ * error trend turn the track; the drift rate wanders as it does instead of changing at a fixed kink;
+ * the height is filtered the same way; and what was learnt before an outage or a reset is kept, with
+ * its uncertainty grown by the model, instead of falling out of the window.
  *
  * Allocation-free after construction: dense 10x10 arithmetic in Float64Arrays.
  */
@@ -198,7 +200,7 @@ export class RegistrationFilter {
     return { dx, dy, dz, sxx, sxy, syy, szz, d2h };
   }
 
-  /** Take the prediction as the state (a step with no measurement) . */
+  /** Take the prediction as the state (a step with no measurement). */
   commitPrediction(): void {
     this.x.set(this.xp);
     this.P.set(this.Pp);

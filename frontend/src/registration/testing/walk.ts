@@ -34,7 +34,8 @@ export interface WalkSession {
   frame: EnuFrame;
 }
 
-function mulberry32(seed: number): () => number {
+/** Deterministic uniform [0, 1) generator (mulberry32). */
+export function mulberry32(seed: number): () => number {
   let a = seed >>> 0;
   return () => {
     a = (a + 0x6d2b79f5) >>> 0;
