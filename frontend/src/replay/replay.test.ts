@@ -82,6 +82,28 @@ describe('campata-replay', () => {
     expect(d.err.join('')).toMatch(/cannot read .*ENOENT/);
   });
 
+  it('passes --option overrides to the estimator and refuses unknown names and non-numbers', () => {
+    const file = join(dir, 'session.jsonl');
+    writeFileSync(file, log);
+    const base = capture();
+    expect(main([file], base.io)).toBe(0);
+    // A minimum baseline longer than the whole walk: the estimator never registers.
+    const never = capture();
+    expect(main([file, '--option', 'minBaseline_m=100000'], never.io)).toBe(0);
+    const registered = (out: string[]): number => out.join('').trim().split('\n').filter((l) => JSON.parse(l).lat !== null).length;
+    expect(registered(base.out)).toBeGreaterThan(0);
+    expect(registered(never.out)).toBe(0);
+    const unknown = capture();
+    expect(main([file, '--option', 'noSuchOption=1'], unknown.io)).toBe(2);
+    expect(unknown.err.join('')).toMatch(/campata has no numeric option noSuchOption \(known: .*minBaseline_m/);
+    const nan = capture();
+    expect(main([file, '--option=minBaseline_m=abc'], nan.io)).toBe(2);
+    expect(nan.err.join('')).toMatch(/needs a finite number, got "abc"/);
+    const bare = capture();
+    expect(main([file, '--option', 'minBaseline_m'], bare.io)).toBe(2);
+    expect(bare.err.join('')).toMatch(/--option needs NAME=VALUE/);
+  });
+
   it('decodes ble records through the receiver parsers instead of the fix records', () => {
     // A real ZED-F9P NMEA capture, cut into 20-byte Nordic UART notifications.
     const bytes = gnssLog('gpsd-testlogs/ublox-zed-f9p-nmea.log');
