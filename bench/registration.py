@@ -1,7 +1,10 @@
 """Registration benchmark (``make bench-registration``): the ``paper`` and ``campata`` estimators,
 replayed by the Node replay CLI on simulated sessions of every scenario and several seeds, scored
-against ground truth beside the floor (an oracle that knows the true heading and sees only the
-fixes' own errors, see :mod:`bench.registration_oracle`).
+against ground truth beside two oracles that know the true heading and see only the fixes' own
+errors (:mod:`bench.registration_oracle`): the *floor* as the issue states it (each fix's own error:
+"an estimator that knows the true heading still shows about 7.5 cm p95 (3D)"), against which the
+targets are judged, and a stricter *smoothed floor* that also averages the fixes' errors over a
+window of perfectly known motion (no VIO drift), whose ratios are printed beside them.
 
     .venv/bin/python -m bench.registration [--quick] [--seeds 3] [--scenario NAME ...]
 
@@ -34,7 +37,13 @@ from typing import Any
 
 import numpy as np
 
-from bench.registration_oracle import WINDOW_DISTANCE_M, WINDOW_MAX_AGE_S, WINDOW_MAX_FIXES, oracle_estimates
+from bench.registration_oracle import (
+    WINDOW_DISTANCE_M,
+    WINDOW_MAX_AGE_S,
+    WINDOW_MAX_FIXES,
+    latest_fix_estimates,
+    oracle_estimates,
+)
 from bench.registration_scoring import (
     HOLOGRAM_VIEWER_POINT_M,
     Estimates,
@@ -61,6 +70,8 @@ OUT_DIR = REPO / "bench" / "out"
 REPLAY_CLI = REPO / "frontend" / "bin" / "campata-replay.mjs"
 ESTIMATORS = ("paper", "campata")
 FLOOR = "floor"
+SMOOTHED = "smoothed"
+ORACLES = (FLOOR, SMOOTHED)
 PRE_DECK_S = 60.0
 """The pre-deck level of an estimator is the p95 of its 3D hologram error over this long before the
 deck; it has recovered when the 1 s trailing mean of its error is within 1.5x that level and stays
@@ -209,7 +220,7 @@ def _pool(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
 def targets(name: str, figs: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
     """The issue's targets for scenario ``name`` (informational)."""
     out: list[dict[str, Any]] = []
-    c, p, f = figs.get("campata"), figs.get("paper"), figs.get(FLOOR)
+    c, p, f, sm = figs.get("campata"), figs.get("paper"), figs.get(FLOOR), figs.get(SMOOTHED)
 
     def add(what: str, measured, limit, ok) -> None:
         out.append({"target": what, "measured": measured, "limit": limit,
@@ -224,6 +235,8 @@ def targets(name: str, figs: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
         add("registered within 15 s of walking (s)", c["ttfr_s"], 15.0, c["ttfr_s"] is not None and c["ttfr_s"] <= 15.0)
         lim = None if p95(f) is None else 1.15 * p95(f)
         add("p95 hologram error <= 1.15 x floor (cm)", p95(c), lim, lim is not None and p95(c) is not None and p95(c) <= lim)
+        lim = None if p95(sm) is None else 1.15 * p95(sm)
+        add("  stricter: <= 1.15 x smoothed floor (cm)", p95(c), lim, lim is not None and p95(c) is not None and p95(c) <= lim)
         hp = c["heading_deg"]["p95"]
         add("heading error p95 <= 0.25 deg", hp, 0.25, hp is not None and hp <= 0.25)
     if p is not None and p95(p) is not None:
@@ -233,6 +246,9 @@ def targets(name: str, figs: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
     if name in ("multipath", "latency-0.5-jitter", "tracking-reset") and p95(f) is not None:
         lim = 1.3 * p95(f)
         add("p95 hologram error <= 1.3 x floor (cm)", p95(c), lim, p95(c) is not None and p95(c) <= lim)
+        if p95(sm) is not None:
+            lim = 1.3 * p95(sm)
+            add("  stricter: <= 1.3 x smoothed floor (cm)", p95(c), lim, p95(c) is not None and p95(c) <= lim)
     if name == "viaduct":
         add("never unregistered after the first registration (share)", c["share_registered"], 1.0,
             c["share_registered"] is not None and c["share_registered"] >= 1.0)
@@ -272,16 +288,17 @@ def print_assumptions(assumptions_by_scenario: dict[str, dict[str, Any]]) -> Non
 
 def print_table(results: dict[str, Any]) -> None:
     print(f"Figures pooled over seeds {results['seeds']}; hologram = point 10 m in front of the viewer; floor = "
-          f"true heading + weighted mean of the fixes' own errors over campata's window "
+          f"true heading + the latest usable fix's own error (the issue's floor; targets are judged against it); "
+          f"smoothed = true heading + weighted mean of the fixes' own errors over a window of perfectly known motion "
           f"({results['floor_window']['distance_m']:.0f} m walked, <= {results['floor_window']['max_fixes']} fixes, "
-          f"<= {results['floor_window']['max_age_s']:.0f} s; its jumps are not smoothed and not a target).")
+          f"<= {results['floor_window']['max_age_s']:.0f} s); the oracles' jumps are not smoothed and not a target.")
     print()
     hdr = (f"{'estimator':9s} {'ttfr s':>7s} {'holo3D p50/p95/max cm':>22s} {'holoH p95':>9s} "
            f"{'hdg p50/p95 deg':>16s} {'posH p50/p95 cm':>16s} {'reg %':>6s} {'jump cm':>8s}")
     for name, sc in results["scenarios"].items():
         print(f"== {name}  ({sc['seeds']} seeds)")
         print(hdr)
-        for est in (*ESTIMATORS, FLOOR):
+        for est in (*ESTIMATORS, *ORACLES):
             f = sc["figures"].get(est)
             if f is None:
                 print(f"{est:9s} {'(not run: ' + sc.get('errors', {}).get(est, 'missing') + ')'}")
@@ -294,19 +311,20 @@ def print_table(results: dict[str, Any]) -> None:
         r = sc.get("ratio_campata_over_paper")
         if r:
             print(f"campata/paper: p50 {_f(r['p50'], 2)}  p95 {_f(r['p95'], 2)}  max {_f(r['max'], 2)}   "
-                  f"campata/floor p95: {_f(sc.get('ratio_campata_over_floor_p95'), 2)}")
+                  f"campata/floor p95: {_f(sc.get('ratio_campata_over_floor_p95'), 2)}   "
+                  f"campata/smoothed p95: {_f(sc.get('ratio_campata_over_smoothed_p95'), 2)}")
         walls = [f"{e} {sc['figures'][e]['replay_wall_us_per_frame']:.0f}" for e in ESTIMATORS
                  if e in sc["figures"] and "replay_wall_us_per_frame" in sc["figures"][e]]
         if walls:
             print(f"replay wall time per XR frame (us, whole CLI run: an upper bound of the engine cost): {', '.join(walls)}")
-        for est in (*ESTIMATORS, FLOOR):
+        for est in (*ESTIMATORS, *ORACLES):
             v = (sc["figures"].get(est) or {}).get("viaduct")
             if v:
                 print(f"  viaduct {est:8s} pre-deck level cm {[_f(x) for x in v['pre_deck_level_cm_per_seed']]}; "
                       f"under-deck growth cm {[_f(x) for x in v['max_growth_cm_per_seed']]} vs VIO drift alone "
                       f"{[_f(x) for x in v['max_vio_drift_alone_cm_per_seed']]}; recovery s "
                       f"{[_f(x) for x in v['recovery_s_per_seed']]}"
-                      + ("" if est == FLOOR else f" (vs receiver {[_f(x) for x in v['recovery_vs_receiver_s_per_seed']]})"))
+                      + ("" if est in ORACLES else f" (vs receiver {[_f(x) for x in v['recovery_vs_receiver_s_per_seed']]})"))
         for t in sc["targets"]:
             print(f"  [{t['result']:4s}] {t['target']}: {_f(t['measured'], 3)} (limit {_f(t['limit'], 3)})")
         print()
@@ -338,7 +356,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="sessions also carry the fixes as raw NUS/NMEA notifications: the replay reads them through its parsers")
     ap.add_argument("--jobs", type=int, default=2, help="parallel simulations/replays (default 2, the machine's cores)")
     ap.add_argument("--floor-window-m", type=float, default=WINDOW_DISTANCE_M,
-                    help="the floor oracle's window, metres walked (default: campata's 60)")
+                    help="the smoothed floor's window, metres walked (default 60)")
     ap.add_argument("--keep-sessions", action="store_true",
                     help="keep the session logs and replay outputs (about 20 MB per session) in --work-dir")
     ap.add_argument("--out", type=Path, default=OUT_DIR / "registration.json")
@@ -377,13 +395,14 @@ def main(argv: list[str] | None = None) -> int:
     }
     assumptions: dict[str, dict[str, Any]] = {}
     for n in names:
-        per: dict[str, list[dict[str, Any]]] = {e: [] for e in (*ESTIMATORS, FLOOR)}
+        per: dict[str, list[dict[str, Any]]] = {e: [] for e in (*ESTIMATORS, *ORACLES)}
         sc_err: dict[str, str] = {}
         for s in seeds:
             session = load_session(args.work_dir / f"{n}-{s}.jsonl")
             assumptions.setdefault(n, session.meta.get("assumptions", {}))
-            floor_fig = score(session, oracle_estimates(session, args.floor_window_m))
+            floor_fig = score(session, latest_fix_estimates(session))
             per[FLOOR].append(floor_fig)
+            per[SMOOTHED].append(score(session, oracle_estimates(session, args.floor_window_m)))
             floor_h3 = floor_fig.get("_h3_all")
             for e in ESTIMATORS:
                 rp = replays.get((n, s, e))
@@ -427,6 +446,8 @@ def main(argv: list[str] | None = None) -> int:
         if "campata" in figs and figs[FLOOR]["hologram_3d_cm"]["p95"]:
             c95 = figs["campata"]["hologram_3d_cm"]["p95"]
             sc["ratio_campata_over_floor_p95"] = None if c95 is None else c95 / figs[FLOOR]["hologram_3d_cm"]["p95"]
+            if figs.get(SMOOTHED, {}).get("hologram_3d_cm", {}).get("p95"):
+                sc["ratio_campata_over_smoothed_p95"] = None if c95 is None else c95 / figs[SMOOTHED]["hologram_3d_cm"]["p95"]
         sc["targets"] = targets(n, figs)
         results["scenarios"][n] = sc
 

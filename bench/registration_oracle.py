@@ -1,7 +1,17 @@
-"""The floor of the registration benchmark: an oracle that knows the true heading and sees only the
+"""The floors of the registration benchmark: oracles that know the true heading and see only the
 fixes' own errors.
 
-Definition (per XR frame at time t):
+The *floor* (:func:`latest_fix_estimates`), as the issue states it ("an estimator that knows the true
+heading still shows about 7.5 cm p95 (3D) and 4 cm (horizontal) for a point 10 m ahead"): the true
+orientation, and the position of the latest usable fix that has arrived, carried to each frame with
+the true motion since its epoch, so the hologram error is that fix's own error. The targets are
+judged against it.
+
+The *smoothed floor* (:func:`oracle_estimates`) is stricter: it also averages the fixes' errors over
+a window walked with perfectly known motion, which no estimator can do with a VIO that drifts by
+0.8 % of the distance walked; it shows how much a perfect track would still gain.
+
+Definition of the smoothed floor (per XR frame at time t):
 - orientation: the true viewer orientation (so heading error 0; the hologram error is then the
   position error);
 - the window: the fixes that have *arrived* by t, bounded like the ``campata`` estimator's window
@@ -101,6 +111,12 @@ def oracle_estimates(
             registered[k] = True
     sigma = np.where(have, 1.0 / np.sqrt(np.where(have, sw_h, 1.0)), np.nan)
     return Estimates(session.t, registered, p, r, modes, sigma, np.where(registered, 0.0, np.nan))
+
+
+def latest_fix_estimates(session: Session) -> Estimates:
+    """The floor: the smoothed oracle with a window of one fix (the latest usable one to arrive; with
+    none usable, under the deck or while the receiver lies, dead reckoning as there)."""
+    return oracle_estimates(session, window_max_fixes=1)
 
 
 def estimates_to_lines(session: Session, est: Estimates) -> list[dict]:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from bench.registration import score
-from bench.registration_oracle import estimates_to_lines, oracle_estimates
+from bench.registration_oracle import estimates_to_lines, latest_fix_estimates, oracle_estimates
 from bench.registration_scoring import (
     Estimates,
     ScoringInputError,
@@ -188,3 +188,28 @@ def test_the_floor_oracle_takes_the_window_mean_of_latency_matched_fix_errors(op
         assert len(sel) >= 1
     assert len(sel) < len(arrived) - 30, "at the end the 10 m window has left most fixes out"
     assert np.allclose(est.r[first:], s.r_true[first:])
+
+
+def test_the_floor_is_each_latest_fix_own_error_carried_with_the_true_motion(open_sky):
+    s = open_sky
+    est = latest_fix_estimates(s)
+    fx = s.fixes
+    truth_at_epoch = np.column_stack([np.interp(fx["t_epoch"], s.t, s.p_true[:, i]) for i in range(3)])
+    err = fx["p"] - truth_at_epoch
+    first = int(np.argmax(est.registered))
+    checked = 0
+    for k in range(first, len(s.t), 97):
+        last = int(np.flatnonzero(fx["t"] <= s.t[k])[-1])
+        if fx["fix"][last] != "fixed":
+            continue
+        assert np.allclose(est.p[k] - s.p_true[k], err[last], atol=1e-9)
+        checked += 1
+    assert checked > 50
+    assert np.allclose(est.r[first:], s.r_true[first:])
+    # Its p95 at 10 m is the receiver's own error: a few centimetres, and above the smoothed oracle's.
+    h_floor, _ = hologram_errors(est.p[first:], est.r[first:], s.p_true[first:], s.r_true[first:])
+    sm = oracle_estimates(s)
+    k0 = int(np.argmax(sm.registered))
+    h_smooth, _ = hologram_errors(sm.p[k0:], sm.r[k0:], s.p_true[k0:], s.r_true[k0:])
+    assert 0.02 < np.percentile(h_floor, 95) < 0.12
+    assert np.percentile(h_smooth, 95) < np.percentile(h_floor, 95)
