@@ -108,7 +108,7 @@ export interface CampataOptions {
   kinkDistance_m: number;
   /** Position uncertainty of a bridged reset, metres. Default 0.05. */
   bridgeSigma_m: number;
-  /** Yaw uncertainty of a bridged reset, degrees. Default 0.3. */
+  /** Yaw uncertainty of a bridged reset, degrees. Default 0.15 (the IMU keeps the orientation through the loss; the yaw-rate extrapolation over the gap errs by about 0.1 deg). */
   bridgeYawSigma_deg: number;
 }
 
@@ -151,8 +151,8 @@ export const CAMPATA_DEFAULTS: Readonly<CampataOptions> = Object.freeze({
   resetJump_m: 0.75,
   resetYaw_deg: 45,
   kinkDistance_m: 25,
-  bridgeSigma_m: 0.1,
-  bridgeYawSigma_deg: 0.3,
+  bridgeSigma_m: 0.05,
+  bridgeYawSigma_deg: 0.15,
 });
 
 type FixState = 'accepted' | 'pending' | 'outlier';
