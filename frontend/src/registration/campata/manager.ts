@@ -1,23 +1,24 @@
 /**
  * The `campata` estimator (the default): a robust, weighted 4-DoF alignment of the latency-matched
- * VIO track to the RTK fixes in exact WGS-84/ENU geometry, re-solved at every accepted fix over a
- * window bounded by distance walked, with online latency estimation, a VIO-only mode under outage,
- * blended corrections and bridged reference-space resets.
+ * VIO track to the RTK fixes in exact WGS-84/ENU geometry over a window bounded by distance walked
+ * finds the first registration; from then on the registration filter (./filter.ts: yaw, position,
+ * VIO drift rate and the receiver's correlated error) carries it fix by fix. Around both: online
+ * latency estimation, innovation gating of lying fixes, a VIO-only mode under outage, blended
+ * corrections and bridged reference-space resets.
  *
- * Data flow per fix: gates (numbers, accuracy) -> ENU position (src/geo, exact) -> residual against
- * the VIO-predicted track (catches receivers that report a small hAcc while off by metres) ->
- * window -> iteratively reweighted solve (Cauchy loss on residuals normalised by hAcc/vAcc and by the
- * VIO drift accumulated since each fix) -> target transform. Per XR frame: the displayed transform
+ * Data flow per fix: gates (numbers, accuracy) -> ENU position (src/geo, exact) -> innovation against
+ * the filter's prediction (catches receivers that report a small hAcc while off by metres; before the
+ * first registration, the residual against the window solve) -> filter update (before it, the
+ * window's iteratively reweighted solve) -> target transform. Per XR frame: the displayed transform
  * moves towards the target at a bounded rate (no visible hologram jump), and the pose is read out.
  *
  * Float, DGPS and single fixes count with `nonFixedAccScale` times their reported accuracy (those
- * converging back to RTK fixed after an outage report 5-10 cm while off by decimetres). After an
- * outage the heading of the fixes before it is carried as a yaw prior whose variance grows with the
- * VIO yaw random walk, so the first fixes back out do not set it alone on a short baseline.
+ * converging back to RTK fixed after an outage report 5-10 cm while off by decimetres) and as white
+ * noise, not through the receiver-error state of RTK fixed solutions.
  *
- * Uncertainties: heading sigma from the Fisher information of the yaw given the weighted spread of the
- * window (each fix's information scaled down for time-correlated GNSS errors); position sigma from the translation information
- * and the heading lever arm; both grow with distance walked when no fix is usable.
+ * Uncertainties: heading, position and height sigmas from the filter's covariance at the latest fix
+ * (before it, from the window solve's, each fix's information scaled down for time-correlated GNSS
+ * errors); both grow with distance walked when no fix is usable.
  */
 import type { FixRecord, ResetRecord, XrRecord } from '../../session/types.ts';
 import type { FeedResult, RegistrationEstimator, RegistrationMode, RegistrationOutput, Indicator } from '../types.ts';
@@ -44,6 +45,8 @@ export interface CampataOptions {
   latencyStep_s: number;
   /** Re-estimate the latency every this many accepted fixes. Default 5. */
   latencyEvery: number;
+  /** Search the whole latency range on every this many-th estimate (else around the current value). Default 6. */
+  latencyCoarseEvery: number;
   /** Window bound by distance walked since a fix, metres. Default 100. */
   windowDistance_m: number;
   /** Window bound by count. Default 300. */
@@ -120,6 +123,7 @@ export const CAMPATA_DEFAULTS: Readonly<CampataOptions> = Object.freeze({
   maxLatency_s: 1,
   latencyStep_s: 0.02,
   latencyEvery: 5,
+  latencyCoarseEvery: 6,
   windowDistance_m: 100,
   windowMaxFixes: 300,
   windowMaxAge_s: 600,
@@ -817,8 +821,12 @@ export class CampataRegistration implements RegistrationEstimator {
   /**
    * Online latency: the lag in [0, maxLatency] that minimises the weighted residual of the
    * alignment, adopted when it lowers the chi-square by more than 4 (two sigmas of one parameter)
-   * after allowing for correlated errors.
+   * after allowing for correlated errors. The coarse grid over the whole range runs on the first
+   * `latencyCoarseEvery` searches and on every `latencyCoarseEvery`-th after them; the others refine
+   * within three steps of the current value, where a converged latency stays.
    */
+  private latencySearches = 0;
+
   private estimateLatency(): void {
     const o = this.options;
     const nAcc = this.window.reduce((k, f) => k + (f.state === 'accepted' ? 1 : 0), 0);
@@ -837,7 +845,9 @@ export class CampataRegistration implements RegistrationEstimator {
     const coarse = Math.max(o.latencyStep_s, 0.1);
     let coarseBest = current;
     let coarseC = c0;
-    for (let lag = 0; lag <= o.maxLatency_s + 1e-9; lag += coarse) {
+    const wide = this.latencySearches < o.latencyCoarseEvery || this.latencySearches % o.latencyCoarseEvery === 0;
+    this.latencySearches++;
+    for (let lag = 0; wide && lag <= o.maxLatency_s + 1e-9; lag += coarse) {
       const c = costAt(lag);
       if (c < coarseC) {
         coarseC = c;
@@ -848,9 +858,10 @@ export class CampataRegistration implements RegistrationEstimator {
       bestC = coarseC;
       best = coarseBest;
     }
-    const lo = Math.max(0, coarseBest - coarse);
+    const half = wide ? coarse : 3 * o.latencyStep_s;
+    const lo = Math.max(0, coarseBest - half);
     const fine: [number, number][] = [];
-    for (let lag = lo; lag <= Math.min(o.maxLatency_s, coarseBest + coarse) + 1e-9; lag += o.latencyStep_s) {
+    for (let lag = lo; lag <= Math.min(o.maxLatency_s, coarseBest + half) + 1e-9; lag += o.latencyStep_s) {
       const c = costAt(lag);
       fine.push([lag, c]);
       if (c < bestC) {
