@@ -135,6 +135,9 @@ def score(session: Session, est: Estimates, floor_h3: np.ndarray | None = None) 
     out: dict[str, Any] = {
         "ttfr_s": ttfr, "share_registered": share, "frames_scored": int(valid.sum()), "_n_frames": len(session.t),
         "_h3": h3[valid], "_hh": hh[valid], "_hd": hd[valid], "_hp": hp[valid],
+        # Errors in units of the estimator's own sigmas (NaN where it gives none).
+        "_zd": hd[valid] / np.where(est.sigma_heading_deg[valid] > 0, est.sigma_heading_deg[valid], np.nan),
+        "_zp": hp[valid] / np.where(est.sigma_pos_m[valid] > 0, est.sigma_pos_m[valid], np.nan),
         "max_jump_m": float(np.nanmax(jumps)) if np.isfinite(jumps).any() else None,
     }
     deck = ev.get("under_deck")
@@ -176,6 +179,18 @@ def score(session: Session, est: Estimates, floor_h3: np.ndarray | None = None) 
     return out
 
 
+def _coverage(z_heading: np.ndarray, z_pos: np.ndarray) -> dict[str, float | None]:
+    """Share of frames whose error is within 1 and 2 of the estimator's own sigmas: honest sigmas give
+    68 % and 95 % for the heading (one normal axis) and 63 % and 98 % for the horizontal position
+    (sigma = sqrt of the covariance trace, two axes)."""
+    out: dict[str, float | None] = {}
+    for name, z in (("heading", z_heading), ("position_h", z_pos)):
+        z = z[np.isfinite(z)]
+        for k in (1, 2):
+            out[f"{name}_within_{k}_sigma"] = float(np.mean(np.abs(z) <= k)) if len(z) else None
+    return out
+
+
 def _pool(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
     cm = lambda d: {k: (None if v is None else v * 100.0) for k, v in d.items()}  # noqa: E731
     cat = lambda key: np.concatenate([s[key] for s in per_seed]) if per_seed else np.zeros(0)  # noqa: E731
@@ -190,6 +205,7 @@ def _pool(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
         "hologram_h_cm": cm(percentiles(cat("_hh"))),
         "heading_deg": percentiles(cat("_hd")),
         "position_h_cm": cm(percentiles(cat("_hp"))),
+        "sigma_coverage": _coverage(cat("_zd"), cat("_zp")),
         "share_registered": None if any(v is None for v in share) else min(share),
         "max_jump_cm": None if any(v is None for v in jumps) else max(jumps) * 100.0,
         "frames_scored": sum(s["frames_scored"] for s in per_seed),
@@ -325,6 +341,13 @@ def print_table(results: dict[str, Any]) -> None:
                       f"{[_f(x) for x in v['max_vio_drift_alone_cm_per_seed']]}; recovery s "
                       f"{[_f(x) for x in v['recovery_s_per_seed']]}"
                       + ("" if est in ORACLES else f" (vs receiver {[_f(x) for x in v['recovery_vs_receiver_s_per_seed']]})"))
+        for est in ESTIMATORS:
+            cov = (sc["figures"].get(est) or {}).get("sigma_coverage")
+            if cov and cov["heading_within_1_sigma"] is not None:
+                pc = lambda k: _f(None if cov[k] is None else 100 * cov[k], 0)  # noqa: E731
+                print(f"  {est} sigmas: heading error within 1/2 sigma {pc('heading_within_1_sigma')}/"
+                      f"{pc('heading_within_2_sigma')} % (honest: 68/95), horizontal position "
+                      f"{pc('position_h_within_1_sigma')}/{pc('position_h_within_2_sigma')} % (honest: 63/98)")
         for t in sc["targets"]:
             print(f"  [{t['result']:4s}] {t['target']}: {_f(t['measured'], 3)} (limit {_f(t['limit'], 3)})")
         print()

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
+
 import bench.registration as reg
 
 
@@ -56,3 +58,14 @@ def test_both_estimators_are_replayed_and_scored_with_targets(tmp_path):
         assert f["frames_scored"] > 10_000 and f["hologram_3d_cm"]["p95"] is not None
     assert sc["ratio_campata_over_paper"]["p95"] > 0
     assert {t["result"] for t in sc["targets"]} <= {"PASS", "MISS"}
+
+
+def test_sigma_coverage_is_68_95_for_honest_heading_sigmas_and_flags_overconfidence():
+    rng = np.random.default_rng(4)
+    z = rng.standard_normal(200_000)
+    r2 = np.hypot(rng.standard_normal(200_000), rng.standard_normal(200_000)) / np.sqrt(2)
+    cov = reg._coverage(z, r2)
+    assert abs(cov["heading_within_1_sigma"] - 0.683) < 0.005 and abs(cov["heading_within_2_sigma"] - 0.954) < 0.005
+    assert abs(cov["position_h_within_1_sigma"] - 0.632) < 0.005 and abs(cov["position_h_within_2_sigma"] - 0.982) < 0.005
+    over = reg._coverage(3 * z, np.array([np.nan]))
+    assert over["heading_within_2_sigma"] < 0.5 and over["position_h_within_1_sigma"] is None
