@@ -157,6 +157,15 @@ describe('registration filter', () => {
     expect(bad.dx).toBeCloseTo(good.dx + 1, 9);
   });
 
+  it('says when it is no longer healthy (a non-finite measurement got in)', () => {
+    const tr = track(7, 0.5, [0, 0, 0], 0.014, 0.03, 60, 20);
+    const f = run(tr, 0.5, 0.014, 0.03);
+    expect(f.healthy()).toBe(true);
+    f.predict({ a: tr.a[19]!, s: tr.s[19]! + 0.5, t: 20 }, null);
+    f.commit({ g: [Number.NaN, 0, 0], sigH: 0.014, sigV: 0.03, correlated: true, whiteVar: 1e-6 });
+    expect(f.healthy()).toBe(false);
+  });
+
   it('turns its yaw with the XR frame and takes the new VIO position of its epoch', () => {
     const tr = track(6, 0.5, [0, 0, 0], 0.014, 0.03, 60, 40);
     const f = run(tr, 0.5, 0.014, 0.03);

@@ -267,6 +267,14 @@ export class RegistrationFilter {
     this.epoch.a[2] = a[2]!;
   }
 
+  /** Finite state and a covariance with non-negative variances (round-off or absurd input can break both). */
+  healthy(): boolean {
+    for (let i = 0; i < N; i++) {
+      if (!Number.isFinite(this.x[i]!) || !(this.P[i * N + i]! >= 0) || !Number.isFinite(this.P[i * N + i]!)) return false;
+    }
+    return true;
+  }
+
   get yaw(): number {
     return this.x[I_YAW]!;
   }

@@ -613,11 +613,14 @@ export class CampataRegistration implements RegistrationEstimator {
     });
     const first = acc[0]!;
     filter.init(sol.yaw_rad, Math.max(sol.cov[0]! * 4, (1 * DEG) ** 2), first.enu, 1, (o.driftFraction * o.driftFraction) / 2, this.epochOf(first));
+    for (const f of acc) {
+      filter.predict(this.epochOf(f), null);
+      filter.commit(this.measurementOf(f));
+    }
+    if (!filter.healthy()) return;
     this.filter = filter;
-    this.filterFix = first;
-    filter.predict(this.epochOf(first), null);
-    filter.commit(this.measurementOf(first));
-    for (let i = 1; i < acc.length; i++) this.filterUpdate(acc[i]!);
+    this.filterFix = acc[acc.length - 1]!;
+    this.targetFromFilter();
   }
 
   /** The XR frame turned by φ (a bridged reset) or the latency changed: the filter's epoch takes its fix's new VIO position. */
@@ -633,6 +636,14 @@ export class CampataRegistration implements RegistrationEstimator {
     const filter = this.filter!;
     filter.predict(this.epochOf(f), null);
     filter.commit(this.measurementOf(f));
+    if (!filter.healthy()) {
+      // Never seen on real or simulated sessions; if it happens, start again from the window.
+      this.filter = null;
+      this.filterFix = null;
+      this.solve(true);
+      this.startFilter();
+      return;
+    }
     this.filterFix = f;
     this.targetFromFilter();
   }
