@@ -12,8 +12,9 @@ Prints the simulator's noise assumptions, then per scenario and estimator: time 
 registration (s after walking starts), hologram error 10 m ahead (p50/p95/max, 3D and horizontal,
 cm), heading error (p50/p95, deg), horizontal position error (p50/p95, cm), share of time
 registered after the first registration, largest frame-to-frame hologram jump (cm), the ratio
-campata/paper, the floor, the viaduct figures (error growth under the deck against the VIO drift
-alone, recovery time after RTK fixed returns) and the issue's targets with PASS/MISS. Figures are
+campata/paper, both floors, the viaduct figures (error growth under the deck against the VIO drift
+alone, recovery time after RTK fixed returns), how often the errors stay within the estimators' own
+1 and 2 sigmas, and the issue's targets with PASS/MISS. Figures are
 pooled over seeds (percentiles over all frames of all seeds; time to first registration and
 recovery: the worst seed; share registered: the lowest). Everything goes to
 bench/out/registration.json. Definitions: :mod:`bench.registration_scoring`.
