@@ -152,6 +152,60 @@ describe('campata estimator', () => {
     // 25 m walked without fixes at 0.8 %: the sigma grows by about 20 cm.
     expect(end!.sigma_pos_m!).toBeGreaterThan(atLoss!.sigma_pos_m! + 0.1);
   });
+
+  it('comes back from a minute without fixes as good as if there had been none, with no jump', () => {
+    const w = makeWalk({ ...base, duration_s: 240 });
+    const replay = (outage: boolean) => {
+      const est = createEstimator('campata', {}, 46);
+      const outputs: RegistrationOutput[] = [];
+      const reasons: string[] = [];
+      for (const rec of w.records) {
+        if (rec.type === 'xr') {
+          est.feedXr(rec);
+          outputs.push(est.output());
+        } else if (rec.type === 'fix' && (!outage || rec.t < 100 || rec.t >= 160)) {
+          const res = est.feedFix(rec);
+          if (!res.accepted && rec.t >= 160) reasons.push(res.reason!);
+        }
+      }
+      return { outputs, reasons };
+    };
+    const errAt = (o: RegistrationOutput): number => {
+      const p = w.frame.fromGeodetic(o.pose!.lat, o.pose!.lon, o.pose!.alt + 46);
+      const f = qRotate(o.pose!.q_viewerToEnu, [0, 0, -10]);
+      const truth = w.truthEnu(o.t);
+      const h = w.truthHeading_rad(o.t);
+      return Math.hypot(p[0]! + f[0]! - truth[0] - 10 * Math.cos(h), p[1]! + f[1]! - truth[1] - 10 * Math.sin(h), p[2]! + f[2]! - truth[2]);
+    };
+    const during = (outputs: RegistrationOutput[], a: number, b: number) => outputs.filter((o) => o.t >= a && o.t < b);
+    const cut = replay(true);
+    const full = replay(false);
+    expect(cut.outputs.filter((o) => o.t > 60).every((o) => o.registered)).toBe(true);
+    const last = during(cut.outputs, 159, 160)[0]!;
+    expect(last.mode).toBe('vio-only');
+    expect(last.sigma_pos_m!).toBeGreaterThan(0.1);
+    // The drift learnt before the outage predicts the track well enough to take the fixes back at once.
+    expect(cut.reasons).not.toContain('residual-outlier');
+    expect(during(cut.outputs, 170, 240).every((o) => o.mode === 'rtk')).toBe(true);
+    // From 15 s after the fixes return, the hologram is where the uninterrupted session puts it.
+    const back = p95(during(cut.outputs, 175, 240).map(errAt));
+    const never = p95(during(full.outputs, 175, 240).map(errAt));
+    expect(back).toBeLessThan(never + 0.01);
+    // The correction is blended in: no frame moves a hologram 10 m ahead by more than 1 cm.
+    const xr = w.records.filter((r) => r.type === 'xr');
+    let jump = 0;
+    for (let i = 1; i < cut.outputs.length; i++) {
+      const m0 = cut.outputs[i - 1]!.xrToEnu?.matrix_xrToEnu, m1 = cut.outputs[i]!.xrToEnu?.matrix_xrToEnu;
+      if (!m0 || !m1) continue;
+      const x = (xr[i] as { position: { x: number; y: number; z: number } }).position;
+      const q = [x.x, x.y, x.z - 10];
+      const map = (m: number[]) => [0, 1, 2].map((r) => m[r]! * q[0]! + m[4 + r]! * q[1]! + m[8 + r]! * q[2]! + m[12 + r]!);
+      const d0 = map(m0), d1 = map(m1);
+      jump = Math.max(jump, Math.hypot(d1[0]! - d0[0]!, d1[1]! - d0[1]!, d1[2]! - d0[2]!));
+    }
+    expect(jump).toBeGreaterThan(0);
+    expect(jump).toBeLessThan(0.01);
+  });
 });
 
 describe('gates', () => {
