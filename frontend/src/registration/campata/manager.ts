@@ -608,6 +608,8 @@ export class CampataRegistration implements RegistrationEstimator {
       driftVerticalSd: o.driftVerticalFraction,
       driftVerticalLength_m: o.driftVerticalLength_m,
       gnssCorrelation_s: o.receiverErrorCorrelation_s,
+      // White VIO position noise between fixes, 1 mm per sqrt(metre): the frame noise and hand
+      // motion the drift rate does not describe (the fixes' own white part is fixWhiteNoise_m).
       stepVarPerM: 1e-6,
       stepVarPerS: 0,
     });
