@@ -351,7 +351,12 @@ export class CampataRegistration implements RegistrationEstimator {
     this.refreshVio();
     if (this.filter) {
       const o = this.options;
-      this.filterFollowsVio(phi);
+      // The filter's epoch VIO position, moved by the same rigid transform as the track (level frame
+      // (x, -z, y) of p_new = Ry(φ) p_old + d).
+      const e = this.filter.epoch.a;
+      const xo = e[0]!, zo = -e[1]!;
+      const c = Math.cos(phi), s = Math.sin(phi);
+      this.filter.reframe(phi, [c * xo + s * zo + dx, -(-s * xo + c * zo + dz), e[2]! + dy]);
       this.filter.inflate(I_YAW, (o.bridgeYawSigma_deg * DEG) ** 2);
       for (let i = 0; i < 3; i++) this.filter.inflate(I_P + i, o.bridgeSigma_m ** 2);
       this.targetFromFilter();
@@ -625,13 +630,11 @@ export class CampataRegistration implements RegistrationEstimator {
     this.targetFromFilter();
   }
 
-  /** The XR frame turned by φ (a bridged reset) or the latency changed: the filter's epoch takes its fix's new VIO position. */
-  private filterFollowsVio(phi: number): void {
+  /** The latency changed: the filter's epoch takes its fix's VIO position at the new latency (kept when the track no longer reaches it). */
+  private filterFollowsLatency(): void {
     const ff = this.filterFix;
-    if (!this.filter || !ff) return;
-    if (!Number.isFinite(ff.a[0]!)) this.vioAt(ff);
-    if (Number.isFinite(ff.a[0]!)) this.filter.reframe(phi, ff.a);
-    else this.filter.reframe(phi, this.filter.epoch.a);
+    if (!this.filter || !ff || !this.vioAt(ff)) return;
+    this.filter.reframe(0, ff.a);
   }
 
   private filterUpdate(f: WindowFix): void {
@@ -896,7 +899,7 @@ export class CampataRegistration implements RegistrationEstimator {
     this.latency_s = improvement > 4 ? Math.min(o.maxLatency_s, Math.max(0, best)) : current;
     this.refreshVio();
     if (this.filter && this.latency_s !== current) {
-      this.filterFollowsVio(0);
+      this.filterFollowsLatency();
       this.targetFromFilter();
     }
   }
