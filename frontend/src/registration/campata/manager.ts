@@ -43,8 +43,8 @@ export interface CampataOptions {
   maxLatency_s: number;
   /** Latency search step, seconds. Default 0.02. */
   latencyStep_s: number;
-  /** Re-estimate the latency every this many accepted fixes. Default 5. */
-  latencyEvery: number;
+  /** Re-estimate the latency every this many seconds of accepted fixes (the same cost at 1 Hz and 5 Hz). Default 5. */
+  latencyEvery_s: number;
   /** Search the whole latency range on every this many-th estimate (else around the current value). Default 6. */
   latencyCoarseEvery: number;
   /** Window bound by distance walked since a fix, metres. Default 100. */
@@ -122,7 +122,7 @@ export const CAMPATA_DEFAULTS: Readonly<CampataOptions> = Object.freeze({
   initialLatency_s: 0.18,
   maxLatency_s: 1,
   latencyStep_s: 0.02,
-  latencyEvery: 5,
+  latencyEvery_s: 5,
   latencyCoarseEvery: 6,
   windowDistance_m: 100,
   windowMaxFixes: 300,
@@ -225,7 +225,7 @@ export class CampataRegistration implements RegistrationEstimator {
   private latency_s: number;
   private clockOffset_s = Infinity;
   private readonly clockOffsets: number[] = [];
-  private acceptedSinceLatency = 0;
+  private lastLatencySearchT = -Infinity;
   private solution: DriftAlignment | null = null;
   private target: Target | null = null;
   private shown: Transform4 | null = null;
@@ -562,10 +562,8 @@ export class CampataRegistration implements RegistrationEstimator {
     if (this._mode === 'uninitialized') this._mode = 'aligning';
     this.lastAcceptedT = f.tArrival;
     this.lastAcceptedS = f.s;
-    this.acceptedSinceLatency++;
-    if (this.acceptedSinceLatency >= this.options.latencyEvery) {
-      this.acceptedSinceLatency = 0;
-      this.estimateLatency();
+    if (f.tArrival - this.lastLatencySearchT >= this.options.latencyEvery_s - 1e-6 && this.estimateLatency()) {
+      this.lastLatencySearchT = f.tArrival;
     }
     if (this.filter) {
       this.filterUpdate(f);
@@ -843,10 +841,11 @@ export class CampataRegistration implements RegistrationEstimator {
    */
   private latencySearches = 0;
 
-  private estimateLatency(): void {
+  /** False when the window is too short to search yet. */
+  private estimateLatency(): boolean {
     const o = this.options;
     const nAcc = this.window.reduce((k, f) => k + (f.state === 'accepted' ? 1 : 0), 0);
-    if (nAcc < 8) return;
+    if (nAcc < 8) return false;
     const current = this.latency_s;
     const costAt = (lag: number): number => {
       this.latency_s = lag;
@@ -902,6 +901,7 @@ export class CampataRegistration implements RegistrationEstimator {
       this.filterFollowsLatency();
       this.targetFromFilter();
     }
+    return true;
   }
 
   // ---------------------------------------------------------------- per frame
