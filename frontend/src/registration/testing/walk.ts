@@ -16,6 +16,8 @@ export interface WalkOptions {
   yaw_xrToEnu_deg: number;
   latency_s: number;
   hacc_m: number;
+  /** Fixes per second. Default 1. */
+  fixHz?: number;
   /** Fixes in [from, to) seconds are off by `offset_m` east while reporting hacc_m. */
   lie?: { from_s: number; to_s: number; offset_m: number };
   /** Stand still for the whole session. */
@@ -88,6 +90,10 @@ export function makeWalk(o: WalkOptions): WalkSession {
   let yaw = o.yaw_xrToEnu_deg * DEG;
   let T: [number, number, number] = [0, 0, 0];
   const dtXr = 1 / o.xrHz;
+  const dtFix = 1 / (o.fixHz ?? 1);
+  // The slowly varying error: the same first-order process whatever the rate (0.98 per second).
+  const biasPhi = 0.98 ** dtFix, biasQ = 0.2 * Math.sqrt(dtFix);
+  let fixIndex = 0;
   let nextFix = 1;
   let reset = o.reset_s;
   let biasE = 0, biasN = 0;
@@ -107,8 +113,8 @@ export function makeWalk(o: WalkOptions): WalkSession {
     while (nextFix <= tt) {
       const epoch = nextFix;
       const g = truthEnu(epoch);
-      biasE = 0.98 * biasE + 0.2 * (o.hacc_m / Math.SQRT2) * gaussian(rand);
-      biasN = 0.98 * biasN + 0.2 * (o.hacc_m / Math.SQRT2) * gaussian(rand);
+      biasE = biasPhi * biasE + biasQ * (o.hacc_m / Math.SQRT2) * gaussian(rand);
+      biasN = biasPhi * biasN + biasQ * (o.hacc_m / Math.SQRT2) * gaussian(rand);
       let e = g[0] + biasE + 0.3 * (o.hacc_m / Math.SQRT2) * gaussian(rand);
       const n = g[1] + biasN + 0.3 * (o.hacc_m / Math.SQRT2) * gaussian(rand);
       if (o.lie && epoch >= o.lie.from_s && epoch < o.lie.to_s) e += o.lie.offset_m;
@@ -118,7 +124,8 @@ export function makeWalk(o: WalkOptions): WalkSession {
         alt: geo.h_ellipsoid_m - 46, alt_ellipsoid: geo.h_ellipsoid_m, hacc: o.hacc_m, vacc: 1.7 * o.hacc_m, fix: 'fixed',
         gnss_time: new Date(Date.UTC(2026, 0, 1, 12, 0, 0) + epoch * 1000).toISOString(),
       });
-      nextFix += 1;
+      fixIndex++;
+      nextFix = Math.round((1 + fixIndex * dtFix) * 1e6) / 1e6;
     }
     const p = truthEnu(tt);
     const c = Math.cos(-yaw), s = Math.sin(-yaw);
