@@ -895,7 +895,10 @@ export class CampataRegistration implements RegistrationEstimator {
     const span = acc.length > 1 ? acc[acc.length - 1]!.tArrival - acc[0]!.tArrival : 0;
     const nEff = Math.max(1, Math.min(acc.length, 1 + span / o.gnssCorrelation_s));
     const improvement = ((c0 - bestC) * nEff) / acc.length;
-    this.latency_s = improvement > 4 ? Math.min(o.maxLatency_s, Math.max(0, best)) : current;
+    // A jump needs two sigmas; a refinement within three steps needs one, so that an early estimate
+    // from a few fixes is refined as the window grows instead of staying for the whole session.
+    const adopt = improvement > 4 || (improvement > 1 && Math.abs(best - current) <= 3 * o.latencyStep_s);
+    this.latency_s = adopt ? Math.min(o.maxLatency_s, Math.max(0, best)) : current;
     this.refreshVio();
     if (this.filter && this.latency_s !== current) {
       this.filterFollowsLatency();
