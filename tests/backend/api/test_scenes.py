@@ -96,6 +96,11 @@ def test_openapi_describes_the_platform_routes_and_schemas(api: Api) -> None:
         assert name in schemas, name
     upload = doc["paths"]["/api/scenes/{scene_id}/models"]["post"]["requestBody"]["content"]["multipart/form-data"]
     assert set(upload["schema"]["properties"]) >= {"file", "lat", "lon", "alt", "azimuth"}
+    photo = doc["paths"]["/api/images"]["post"]["requestBody"]
+    form = photo["content"]["multipart/form-data"]["schema"]
+    assert photo["required"] is True and form["required"] == ["file"]
+    assert form["properties"]["file"] == {"type": "string", "format": "binary", "description": "The JPEG photo."}
+    assert set(form["properties"]) == {"file", "scene_id"}
 
 
 def test_the_platform_address_leads_a_person_to_the_api_description(api: Api) -> None:

@@ -17,6 +17,7 @@ from fastapi.responses import JSONResponse, StreamingResponse
 from pydantic import BaseModel, Field
 
 from campata.api.deps import InspectorUser, PlatformDep, ViewerUser
+from campata.api.forms import upload_form
 from campata.images import service as image_service
 from campata.images.placement import PlacementError
 from campata.images.store import ClaimTimeoutError, ImageRecord
@@ -101,26 +102,13 @@ def _rejected(exc: ImageRejectedError) -> JSONResponse:
     return JSONResponse({"detail": str(exc), "reason": exc.reason}, status_code=exc.status_code)
 
 
-_UPLOAD_FORM = {
-    "requestBody": {
-        "required": True,
-        "content": {
-            "multipart/form-data": {
-                "schema": {
-                    "type": "object",
-                    "required": ["file"],
-                    "properties": {
-                        "file": {"type": "string", "format": "binary", "description": "The JPEG photo."},
-                        "scene_id": {"type": "string",
-                                     "description": "Scene to put it in (default: the scene of the nearest model "
-                                                    "within 200 m of the photo's position; without position or "
-                                                    "without a model that near, the platform-wide inbox)."},
-                    },
-                }
-            }
-        },
-    }
-}
+_UPLOAD_FORM = upload_form(
+    "The JPEG photo.",
+    scene_id={"type": "string",
+              "description": "Scene to put it in (default: the scene of the nearest model "
+                             "within 200 m of the photo's position; without position or "
+                             "without a model that near, the platform-wide inbox)."},
+)
 
 
 @router.post(

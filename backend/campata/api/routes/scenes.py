@@ -6,6 +6,7 @@ from __future__ import annotations
 from fastapi import APIRouter, Request, Response, status
 
 from campata.api.deps import InspectorUser, ManagerUser, PlatformDep, ViewerUser
+from campata.api.forms import upload_form
 from campata.services import models as model_service
 from campata.services import scenes as scene_service
 from campata.services.errors import InvalidGeoreferenceInputError
@@ -21,30 +22,17 @@ from campata.services.uploads import receive_multipart
 
 router = APIRouter(prefix="/api/scenes", tags=["scenes"])
 
-_UPLOAD_FORM = {
-    "requestBody": {
-        "required": True,
-        "content": {
-            "multipart/form-data": {
-                "schema": {
-                    "type": "object",
-                    "required": ["file"],
-                    "properties": {
-                        "file": {"type": "string", "format": "binary", "description": "The IFC-SPF file (.ifc)."},
-                        "name": {"type": "string", "description": "Display name (default: the file name)."},
-                        "lat": {"type": "number", "minimum": -90, "maximum": 90,
-                                "description": "Latitude of the model origin, degrees WGS-84."},
-                        "lon": {"type": "number", "minimum": -180, "maximum": 180,
-                                "description": "Longitude of the model origin, degrees WGS-84."},
-                        "alt": {"type": "number", "description": "Height of the model origin above mean sea level, m."},
-                        "azimuth": {"type": "number",
-                                    "description": "Azimuth of the model's +Y axis, degrees clockwise from true North."},
-                    },
-                }
-            }
-        },
-    }
-}
+_UPLOAD_FORM = upload_form(
+    "The IFC-SPF file (.ifc).",
+    name={"type": "string", "description": "Display name (default: the file name)."},
+    lat={"type": "number", "minimum": -90, "maximum": 90,
+         "description": "Latitude of the model origin, degrees WGS-84."},
+    lon={"type": "number", "minimum": -180, "maximum": 180,
+         "description": "Longitude of the model origin, degrees WGS-84."},
+    alt={"type": "number", "description": "Height of the model origin above mean sea level, m."},
+    azimuth={"type": "number",
+             "description": "Azimuth of the model's +Y axis, degrees clockwise from true North."},
+)
 
 
 @router.post("", status_code=status.HTTP_201_CREATED)
