@@ -23,10 +23,11 @@
 import type { FixRecord, ResetRecord, XrRecord } from '../../session/types.ts';
 import type { FeedResult, RegistrationEstimator, RegistrationMode, RegistrationOutput, Indicator } from '../types.ts';
 import { ACCEPTED, rejected } from '../types.ts';
-import { DEG, viewerYawInXr_rad, wrapPi, qRotate, qConj } from '../math.ts';
+import { DEG, viewerYawInXr_rad, wrapPi } from '../math.ts';
 import { VioTrack } from '../track.ts';
 import { EnuFrame } from '../../geo/wgs84.ts';
 import { UndulationTracker, gateFixNumbers, gateXr, makeTransform, notYet, registeredOutput, viewerToEnu } from '../common.ts';
+import { bridgeCorrection, bridgeFromMotion, bridgeFromRuntime, type GapSide, type XrRigid } from './bridge.ts';
 import { allocDriftInput, solveAlignment, solveAlignmentDrift, type DriftAlignment, type DriftInput, type YawPrior } from './align.ts';
 import { I_D, I_P, I_YAW, RegistrationFilter, type FilterEpoch, type FixMeasurement } from './filter.ts';
 
@@ -109,9 +110,11 @@ export interface CampataOptions {
   resetYaw_deg: number;
   /** The drift rate may change this far back along the walk (a kink of the piecewise-linear drift), metres. Default 25. */
   kinkDistance_m: number;
-  /** Position uncertainty of a bridged reset, metres. Default 0.05. */
+  /** Position uncertainty of a bridged reset, metres. Default 0.03 (the simulator's 0.5 s losses while walking: 2.6 cm RMS horizontally, 1.3 cm vertically, see ./bridge.ts). */
   bridgeSigma_m: number;
-  /** Yaw uncertainty of a bridged reset, degrees. Default 0.15 (the IMU keeps the orientation through the loss; the yaw-rate extrapolation over the gap errs by about 0.1 deg). */
+  /** New-space frames that refine a bridged reset (the viewer's velocity after the gap), seconds. Default 0.25. */
+  bridgeRefine_s: number;
+  /** Yaw uncertainty of a bridged reset, degrees. Default 0.08 (the IMU keeps the orientation through the loss; the head's unseen turn over the one-frame gap errs by about 0.07 deg). */
   bridgeYawSigma_deg: number;
 }
 
@@ -155,8 +158,9 @@ export const CAMPATA_DEFAULTS: Readonly<CampataOptions> = Object.freeze({
   resetJump_m: 0.75,
   resetYaw_deg: 45,
   kinkDistance_m: 25,
-  bridgeSigma_m: 0.05,
-  bridgeYawSigma_deg: 0.15,
+  bridgeSigma_m: 0.03,
+  bridgeRefine_s: 0.25,
+  bridgeYawSigma_deg: 0.08,
 });
 
 type FixState = 'accepted' | 'pending' | 'outlier';
@@ -202,6 +206,29 @@ interface Target extends Transform4 {
   dy: number;
   dz: number;
   sRef: number;
+}
+
+/** Frames the yaw rate next to a bridged gap is taken over (the head's turn rate varies within a few frames). */
+const RATE_FRAMES = 3;
+
+/** The new space's side of a gap from its first tracked frames (the rates once two or more are seen). */
+function newSide(first: XrRecord, frames: readonly XrRecord[]): GapSide {
+  const side: GapSide = {
+    t: first.t,
+    yaw: viewerYawInXr_rad(first.orientation),
+    tPos: first.t,
+    position: [first.position.x, first.position.y, first.position.z],
+    yawRate: null,
+    velocity: null,
+  };
+  const k = Math.min(RATE_FRAMES, frames.length) - 1;
+  if (k >= 1 && frames[k]!.t > first.t) side.yawRate = wrapPi(viewerYawInXr_rad(frames[k]!.orientation) - side.yaw) / (frames[k]!.t - first.t);
+  const last = frames[frames.length - 1];
+  if (last && last.t > first.t) {
+    const dt = last.t - first.t;
+    side.velocity = [(last.position.x - first.position.x) / dt, (last.position.y - first.position.y) / dt, (last.position.z - first.position.z) / dt];
+  }
+  return side;
 }
 
 function levelOfXr(x: number, y: number, z: number, out: number[]): number[] {
@@ -263,6 +290,7 @@ export class CampataRegistration implements RegistrationEstimator {
     const g = gateXr(r, this.lastXrT);
     if (g) return g;
     const prev = this.lastXr;
+    if (this.hold && (r.emulated_position || this.pendingResetBridge)) this.finishHold();
     if (this.pendingResetBridge && prev) {
       this.bridge(prev, r, this.pendingResetBridge.transform);
       this.pendingResetBridge = null;
@@ -270,16 +298,24 @@ export class CampataRegistration implements RegistrationEstimator {
       // A discontinuity with no reset record: the runtime re-localised without telling.
       const jump = Math.hypot(r.position.x - prev.position.x, r.position.y - prev.position.y, r.position.z - prev.position.z);
       const dyaw = Math.abs(wrapPi(viewerYawInXr_rad(r.orientation) - viewerYawInXr_rad(prev.orientation)));
-      if (jump > this.options.resetJump_m || dyaw > this.options.resetYaw_deg * DEG) this.bridge(prev, r, undefined);
+      if (jump > this.options.resetJump_m || dyaw > this.options.resetYaw_deg * DEG) {
+        if (this.hold) this.finishHold();
+        this.bridge(prev, r, undefined);
+      }
     }
     this.lastXrT = r.t;
     this.lastXr = r;
     this.recentYaw.push([r.t, viewerYawInXr_rad(r.orientation)]);
-    if (this.recentYaw.length > 8) this.recentYaw.shift();
+    if (this.recentYaw.length > RATE_FRAMES) this.recentYaw.shift();
     // While tracking is lost the runtime holds the position (emulatedPosition): not a VIO measurement.
     if (!r.emulated_position) {
-      this.track.push(r.t, r.position.x, r.position.y, r.position.z);
-      this.lastGood = r;
+      if (this.hold) {
+        this.hold.frames.push(r);
+        if (r.t - this.hold.frames[0]!.t >= this.options.bridgeRefine_s) this.finishHold();
+      } else {
+        this.track.push(r.t, r.position.x, r.position.y, r.position.z);
+        this.lastGood = r;
+      }
     }
     this.updateMode(r.t);
     this.blend(r);
@@ -294,69 +330,26 @@ export class CampataRegistration implements RegistrationEstimator {
   }
 
   /**
-   * Re-express everything kept in the old XR frame in the new one, p_new = Ry(φ) p_old + d, so the
-   * alignment survives the reset: from the reset's transform when the runtime gives it, else from
-   * the last old pose and the first new pose of the (unmoved) viewer.
+   * Re-express everything kept in the old XR frame in the new one, so the alignment survives the
+   * reset: from the reset's transform when the runtime gives it, else from the viewer's motion on both
+   * sides of the gap (./bridge.ts). The motion after the gap is not known yet at its first frame: the
+   * bridge from the old side is applied at once, and the new space's first frames are held out of the
+   * track until `bridgeRefine_s` of them refine it ({@link finishHold}).
    */
   private bridge(prevOld: XrRecord, firstNew: XrRecord, transform: ResetRecord['transform'] | undefined): void {
-    let phi: number;
-    let dx: number, dy: number, dz: number;
+    let applied: XrRigid;
     if (transform) {
-      // transform = pose of the new origin in the old space: p_old = R_T p_new + t_T.
-      const qInv = qConj(transform.orientation);
-      phi = viewerYawInXr_rad(qInv);
-      const t = qRotate(qInv, [transform.position.x, transform.position.y, transform.position.z]);
-      dx = -t[0]!;
-      dy = -t[1]!;
-      dz = -t[2]!;
+      applied = bridgeFromRuntime(transform);
     } else {
-      // The orientation stays tracked (IMU) while the position is lost: the yaw bridge is exact; the
-      // old position is extrapolated from the last tracked one at the walking velocity before the loss.
-      // The head turns between the two frames too: extrapolate the old yaw at the yaw rate of the last ~0.1 s.
-      phi = wrapPi(viewerYawInXr_rad(firstNew.orientation) - viewerYawInXr_rad(prevOld.orientation) - this.yawRate_radps() * (firstNew.t - prevOld.t));
-      const c = Math.cos(phi), s = Math.sin(phi);
-      let ox = prevOld.position.x, oy = prevOld.position.y, oz = prevOld.position.z;
-      const good = this.lastGood;
-      if (good && firstNew.t - good.t > 0.05) {
-        const v = this.s4;
-        const back = 1;
-        if (this.track.at(good.t - back, v)) {
-          const gap = Math.min(2, firstNew.t - good.t);
-          ox = good.position.x + ((good.position.x - v[0]!) / back) * gap;
-          oy = good.position.y;
-          oz = good.position.z + ((good.position.z - v[2]!) / back) * gap;
-        }
-      }
-      dx = firstNew.position.x - (c * ox + s * oz);
-      dy = firstNew.position.y - oy;
-      dz = firstNew.position.z - (-s * ox + c * oz);
+      const old = this.oldSide(prevOld);
+      applied = bridgeFromMotion(old, newSide(firstNew, []));
+      this.hold = { old, applied, frames: [] };
     }
-    this.track.applyRigid(phi, dx, dy, dz);
+    this.recentYaw.length = 0;
+    this.reexpress(applied, true);
     this.lastBridgeS = this.track.distance_m;
-    // Transforms: E = Rz(θ) A p_old + t with p_old = Ry(−φ)(p_new − d) gives θ' = θ − φ, t' = t − Rz(θ') A d.
-    const fixT = <T extends Transform4>(tr: T | null): T | null => {
-      if (!tr) return null;
-      const yaw = tr.yaw - phi;
-      const c = Math.cos(yaw), s = Math.sin(yaw);
-      // A d = (dx, −dz, dy)
-      const lx = dx, ly = -dz, lz = dy;
-      return { ...tr, yaw, tx: tr.tx - (c * lx - s * ly), ty: tr.ty - (s * lx + c * ly), tz: tr.tz - lz };
-    };
-    this.target = fixT(this.target);
-    this.shown = fixT(this.shown);
-    if (this.yawPrior) this.yawPrior.yaw -= phi;
-    if (this.solution && this.target) {
-      this.solution = { ...this.solution, yaw_rad: this.target.yaw, tx: this.target.tx, ty: this.target.ty, tz: this.target.tz };
-    }
-    this.refreshVio();
     if (this.filter) {
       const o = this.options;
-      // The filter's epoch VIO position, moved by the same rigid transform as the track (level frame
-      // (x, -z, y) of p_new = Ry(φ) p_old + d).
-      const e = this.filter.epoch.a;
-      const xo = e[0]!, zo = -e[1]!;
-      const c = Math.cos(phi), s = Math.sin(phi);
-      this.filter.reframe(phi, [c * xo + s * zo + dx, -(-s * xo + c * zo + dz), e[2]! + dy]);
       this.filter.inflate(I_YAW, (o.bridgeYawSigma_deg * DEG) ** 2);
       for (let i = 0; i < 3; i++) this.filter.inflate(I_P + i, o.bridgeSigma_m ** 2);
       this.targetFromFilter();
@@ -371,6 +364,79 @@ export class CampataRegistration implements RegistrationEstimator {
     }
   }
 
+  /** The old space's side of the gap, in its own coordinates (before the bridge rewrites the track). */
+  private oldSide(prevOld: XrRecord): GapSide {
+    const good = this.lastGood ?? prevOld;
+    const v = this.s4;
+    const w = this.options.bridgeRefine_s;
+    let velocity: GapSide['velocity'] = null;
+    if (this.track.length > 1 && good.t - w >= this.track.firstTime && this.track.at(good.t - w, v)) {
+      velocity = [(good.position.x - v[0]!) / w, (good.position.y - v[1]!) / w, (good.position.z - v[2]!) / w];
+    }
+    return {
+      t: prevOld.t,
+      yaw: viewerYawInXr_rad(prevOld.orientation),
+      tPos: good.t,
+      position: [good.position.x, good.position.y, good.position.z],
+      yawRate: this.recentYaw.length >= 2 ? this.yawRate_radps() : null,
+      velocity,
+    };
+  }
+
+  /**
+   * End the hold of a bridged reset: refine the bridge with the new space's first frames, move what
+   * was re-expressed by the first bridge by the difference (the displayed transform stays and blends
+   * towards the corrected target, so the holograms do not jump), and let the held frames into the track.
+   */
+  private finishHold(): void {
+    const h = this.hold;
+    if (!h) return;
+    this.hold = null;
+    const first = h.frames[0];
+    if (first && h.frames.length >= 2) {
+      const better = bridgeFromMotion(h.old, newSide(first, h.frames));
+      this.reexpress(bridgeCorrection(h.applied, better), false);
+      if (this.filter) this.targetFromFilter();
+    }
+    for (const r of h.frames) {
+      this.track.push(r.t, r.position.x, r.position.y, r.position.z);
+      this.lastGood = r;
+    }
+  }
+
+  /**
+   * Apply p_new = Ry(φ) p_old + d to everything kept in XR coordinates: the track, the fixes' VIO
+   * positions, the filter's epoch, the target and, when `withShown`, the displayed transform.
+   */
+  private reexpress(b: XrRigid, withShown: boolean): void {
+    const { phi, dx, dy, dz } = b;
+    this.track.applyRigid(phi, dx, dy, dz);
+    // Transforms: E = Rz(θ) A p_old + t with p_old = Ry(−φ)(p_new − d) gives θ' = θ − φ, t' = t − Rz(θ') A d.
+    const fixT = <T extends Transform4>(tr: T | null): T | null => {
+      if (!tr) return null;
+      const yaw = tr.yaw - phi;
+      const c = Math.cos(yaw), s = Math.sin(yaw);
+      // A d = (dx, −dz, dy)
+      const lx = dx, ly = -dz, lz = dy;
+      return { ...tr, yaw, tx: tr.tx - (c * lx - s * ly), ty: tr.ty - (s * lx + c * ly), tz: tr.tz - lz };
+    };
+    this.target = fixT(this.target);
+    if (withShown) this.shown = fixT(this.shown);
+    if (this.yawPrior) this.yawPrior.yaw -= phi;
+    if (this.solution && this.target) {
+      this.solution = { ...this.solution, yaw_rad: this.target.yaw, tx: this.target.tx, ty: this.target.ty, tz: this.target.tz };
+    }
+    this.refreshVio();
+    if (this.filter) {
+      // The filter's epoch VIO position, moved by the same rigid transform as the track (level frame
+      // (x, -z, y) of p_new = Ry(φ) p_old + d).
+      const e = this.filter.epoch.a;
+      const xo = e[0]!, zo = -e[1]!;
+      const c = Math.cos(phi), s = Math.sin(phi);
+      this.filter.reframe(phi, [c * xo + s * zo + dx, -(-s * xo + c * zo + dz), e[2]! + dy]);
+    }
+  }
+
   // ---------------------------------------------------------------- fixes
 
   feedFix(r: FixRecord): FeedResult {
@@ -378,6 +444,8 @@ export class CampataRegistration implements RegistrationEstimator {
     const g = gateFixNumbers(r, this.lastFixT);
     if (g) return g;
     this.lastFixT = r.t;
+    // A fix is matched against the track: a bridge still waiting for its new frames settles first.
+    if (this.hold) this.finishHold();
     this.undulation.update(r);
     // A fix with no type is taken at its word; a float/DGPS/single one's accuracy is scaled up, so the
     // float fixes converging back to RTK fixed (hAcc 5-10 cm, off by decimetres) do not anchor the track.
@@ -974,6 +1042,8 @@ export class CampataRegistration implements RegistrationEstimator {
   private lastBridgeS: number | null = null;
   /** (t, viewer yaw in XR) of the latest frames, for the yaw rate at a bridge. */
   private recentYaw: [number, number][] = [];
+  /** A bridged reset whose new frames are held back until they refine the bridge. */
+  private hold: { old: GapSide; applied: XrRigid; frames: XrRecord[] } | null = null;
 
   /** Viewer yaw rate about the XR vertical over the latest frames, rad/s (0 when unknown). */
   private yawRate_radps(): number {
