@@ -2,7 +2,9 @@
  * Engine cost per XR frame in Node: a deterministic 10-minute walk at 60 Hz with 1 Hz fixes, and the
  * same with a 5 Hz receiver, fed to each estimator; a frame's cost is the time to feed the fixes that arrived since the previous
  * frame, the frame itself, and to read the estimate out. Prints µs/frame p50/p95/p99/max/mean
- * (target: under 50 µs per frame) and writes JSON to bench/out/engine.json beside the repository's
+ * (target: under 50 µs per frame) and how many frames took over 4 ms (a quarter of a 60 Hz frame: a
+ * stall the page would show; garbage collection of the benchmark's own records can cause a few) and
+ * writes JSON to bench/out/engine.json beside the repository's
  * other benchmark figures.
  *
  * Run: cd frontend && npx tsx scripts/bench-engine.ts [--minutes 10]
@@ -57,13 +59,14 @@ for (const fixHz of [1, 5]) {
         p99_us: pct(sorted, 0.99),
         max_us: sorted[sorted.length - 1]!,
         mean_us: mean,
+        frames_over_4ms: costs.filter((c) => c > 4000).length,
         target_us: 50,
       };
       (results[name] ??= {})[`${fixHz}hz`] = row;
       console.log(
         `${name.padEnd(8)} ${row.frames} frames (${minutes} min at 60 Hz, ${fixHz} Hz fixes, one reset): ` +
           `p50 ${row.p50_us.toFixed(1)} µs  p95 ${row.p95_us.toFixed(1)} µs  p99 ${row.p99_us.toFixed(1)} µs  ` +
-          `max ${row.max_us.toFixed(0)} µs  mean ${row.mean_us.toFixed(1)} µs per frame (target < 50)` + (sink === 0.5 ? ' ' : ''),
+          `max ${row.max_us.toFixed(0)} µs  mean ${row.mean_us.toFixed(1)} µs per frame (target < 50); ${row.frames_over_4ms} frames over 4 ms` + (sink === 0.5 ? ' ' : ''),
       );
     }
   }

@@ -28,6 +28,7 @@ import { VioTrack } from '../track.ts';
 import { EnuFrame } from '../../geo/wgs84.ts';
 import { UndulationTracker, gateFixNumbers, gateXr, makeTransform, notYet, registeredOutput, viewerToEnu } from '../common.ts';
 import { bridgeCorrection, bridgeFromMotion, bridgeFromRuntime, type GapSide, type XrRigid } from './bridge.ts';
+import { LatencySearch } from './latency.ts';
 import { allocDriftInput, solveAlignment, solveAlignmentDrift, type DriftAlignment, type DriftInput, type YawPrior } from './align.ts';
 import { I_D, I_P, I_YAW, RegistrationFilter, type FilterEpoch, type FixMeasurement } from './filter.ts';
 
@@ -48,6 +49,8 @@ export interface CampataOptions {
   latencyEvery_s: number;
   /** Search the whole latency range on every this many-th estimate (else around the current value). Default 6. */
   latencyCoarseEvery: number;
+  /** Work of the latency search per fix, in fixes solved (candidates x window fixes). Default 600 (about 1 ms in Node on this machine class). */
+  latencyWorkPerFix: number;
   /** Window bound by distance walked since a fix, metres. Default 100. */
   windowDistance_m: number;
   /** Window bound by count. Default 300. */
@@ -127,6 +130,7 @@ export const CAMPATA_DEFAULTS: Readonly<CampataOptions> = Object.freeze({
   latencyStep_s: 0.02,
   latencyEvery_s: 5,
   latencyCoarseEvery: 6,
+  latencyWorkPerFix: 600,
   windowDistance_m: 100,
   windowMaxFixes: 300,
   windowMaxAge_s: 600,
@@ -346,6 +350,7 @@ export class CampataRegistration implements RegistrationEstimator {
       this.hold = { old, applied, frames: [] };
     }
     this.recentYaw.length = 0;
+    this.windowGeneration++;
     this.reexpress(applied, true);
     this.lastBridgeS = this.track.distance_m;
     if (this.filter) {
@@ -395,6 +400,7 @@ export class CampataRegistration implements RegistrationEstimator {
     const first = h.frames[0];
     if (first && h.frames.length >= 2) {
       const better = bridgeFromMotion(h.old, newSide(first, h.frames));
+      this.windowGeneration++;
       this.reexpress(bridgeCorrection(h.applied, better), false);
       if (this.filter) this.targetFromFilter();
     }
@@ -562,7 +568,9 @@ export class CampataRegistration implements RegistrationEstimator {
         last.s - this.window[drop]!.s > o.windowDistance_m)
     ) drop++;
     if (drop) this.window.splice(0, drop);
-    this.track.trimBefore(this.window[0]!.tArrival - o.maxLatency_s - 2);
+    // A running latency search still needs the VIO at its own fixes' epochs.
+    const oldest = Math.min(this.window[0]!.tArrival, this.latencySearch?.fixes[0]!.tArrival ?? Infinity);
+    this.track.trimBefore(oldest - o.maxLatency_s - 2);
   }
 
   /**
@@ -614,6 +622,7 @@ export class CampataRegistration implements RegistrationEstimator {
       } else f.state = 'outlier';
     }
     for (const f of pend) f.state = 'accepted';
+    this.windowGeneration++;
     if (this.filter) {
       if (suspect) {
         // The track, not the receiver, was wrong for longer than a multipath episode lasts.
@@ -630,9 +639,10 @@ export class CampataRegistration implements RegistrationEstimator {
     if (this._mode === 'uninitialized') this._mode = 'aligning';
     this.lastAcceptedT = f.tArrival;
     this.lastAcceptedS = f.s;
-    if (f.tArrival - this.lastLatencySearchT >= this.options.latencyEvery_s - 1e-6 && this.estimateLatency()) {
+    if (!this.latencySearch && f.tArrival - this.lastLatencySearchT >= this.options.latencyEvery_s - 1e-6 && this.startLatencySearch()) {
       this.lastLatencySearchT = f.tArrival;
     }
+    this.advanceLatencySearch();
     if (this.filter) {
       this.filterUpdate(f);
     } else {
@@ -776,15 +786,15 @@ export class CampataRegistration implements RegistrationEstimator {
   }
 
   /** Build the solver input from accepted window fixes with the current robust weights. */
-  private fillInput(forSigmas = false): number {
+  private fillInput(forSigmas = false, fixes: readonly WindowFix[] = this.window): number {
     const inp = this.input;
-    const last = this.window[this.window.length - 1]!;
+    const last = fixes[fixes.length - 1]!;
     // Time-correlated GNSS errors: the window holds about 1 + span/τ independent samples, so for the
     // uncertainties each fix carries N_eff/N of its nominal information (the drift prior keeps its
     // own weight). The estimate itself uses the nominal weights (the best linear estimate either way).
     let count = 0;
     let first = Number.NaN;
-    for (const f of this.window) {
+    for (const f of fixes) {
       if (f.state !== 'accepted') continue;
       if (!count) first = f.tArrival;
       count++;
@@ -793,7 +803,7 @@ export class CampataRegistration implements RegistrationEstimator {
     const nEff = Math.max(1, Math.min(count, 1 + span / this.options.gnssCorrelation_s));
     const scale = forSigmas && count ? nEff / count : 1;
     let n = 0;
-    for (const f of this.window) {
+    for (const f of fixes) {
       if (f.state !== 'accepted' || !Number.isFinite(f.a[0]!)) continue;
       const varH = this.varianceH(f, last);
       // Vertical: the fix's vAcc, the wander of the vertical drift rate, and the bridges.
@@ -817,8 +827,8 @@ export class CampataRegistration implements RegistrationEstimator {
   }
 
   /** Closed-form start, then the drift-aware Gauss-Newton solve. */
-  private solveOnce(forSigmas = false, withCovariance = true): DriftAlignment | null {
-    if (this.fillInput(forSigmas) === 0) return null;
+  private solveOnce(forSigmas = false, withCovariance = true, fixes: readonly WindowFix[] = this.window): DriftAlignment | null {
+    if (this.fillInput(forSigmas, fixes) === 0) return null;
     const start = solveAlignment(this.input);
     if (!start) return null;
     return solveAlignmentDrift(this.input, start, this.options.driftFraction, this.options.driftVerticalFraction, withCovariance, this.yawPriorNow());
@@ -905,74 +915,67 @@ export class CampataRegistration implements RegistrationEstimator {
    * alignment, adopted when it lowers the chi-square by more than 4 (two sigmas of one parameter)
    * after allowing for correlated errors. The coarse grid over the whole range runs on the first
    * `latencyCoarseEvery` searches and on every `latencyCoarseEvery`-th after them; the others refine
-   * within three steps of the current value, where a converged latency stays.
+   * within three steps of the current value, where a converged latency stays. A search runs on the
+   * accepted fixes of its start, a bounded amount of work per fix (./latency.ts), and is dropped
+   * when a bridge or a re-anchor changes those fixes.
    */
   private latencySearches = 0;
+  private latencySearch: { search: LatencySearch; fixes: WindowFix[]; generation: number } | null = null;
+  /** Counts the events that re-express or re-judge the window's fixes (a running latency search restarts). */
+  private windowGeneration = 0;
 
-  /** False when the window is too short to search yet. */
-  private estimateLatency(): boolean {
+  /** Start a latency search on the window's accepted fixes; false when the window is too short yet. */
+  private startLatencySearch(): boolean {
     const o = this.options;
-    const nAcc = this.window.reduce((k, f) => k + (f.state === 'accepted' ? 1 : 0), 0);
-    if (nAcc < 8) return false;
+    const fixes = this.window.filter((f) => f.state === 'accepted');
+    if (fixes.length < 8) return false;
+    const wide = this.latencySearches < o.latencyCoarseEvery || this.latencySearches % o.latencyCoarseEvery === 0;
+    this.latencySearches++;
+    this.latencySearch = {
+      search: new LatencySearch({ current: this.latency_s, wide, step_s: o.latencyStep_s, max_s: o.maxLatency_s }),
+      fixes,
+      generation: this.windowGeneration,
+    };
+    return true;
+  }
+
+  /** Evaluate the running search's next candidates; adopt its result when it completes. */
+  private advanceLatencySearch(): void {
+    const run = this.latencySearch;
+    if (!run) return;
+    if (run.generation !== this.windowGeneration || run.fixes.some((f) => f.state !== 'accepted')) {
+      this.latencySearch = null;
+      return;
+    }
+    const o = this.options;
     const current = this.latency_s;
     const costAt = (lag: number): number => {
       this.latency_s = lag;
-      this.refreshVio();
-      const s = this.solveOnce(false, false);
+      for (const f of run.fixes) this.vioAt(f);
+      const s = this.solveOnce(false, false, run.fixes);
       return s && this.input.n >= 3 ? s.chi2 : Infinity;
     };
-    const c0 = costAt(current);
-    let best = current;
-    let bestC = c0;
-    // Coarse grid over [0, maxLatency], then the fine step around the coarse minimum, then a parabola.
-    const coarse = Math.max(o.latencyStep_s, 0.1);
-    let coarseBest = current;
-    let coarseC = c0;
-    const wide = this.latencySearches < o.latencyCoarseEvery || this.latencySearches % o.latencyCoarseEvery === 0;
-    this.latencySearches++;
-    for (let lag = 0; wide && lag <= o.maxLatency_s + 1e-9; lag += coarse) {
-      const c = costAt(lag);
-      if (c < coarseC) {
-        coarseC = c;
-        coarseBest = lag;
-      }
-    }
-    if (coarseC < bestC) {
-      bestC = coarseC;
-      best = coarseBest;
-    }
-    const half = wide ? coarse : 3 * o.latencyStep_s;
-    const lo = Math.max(0, coarseBest - half);
-    const fine: [number, number][] = [];
-    for (let lag = lo; lag <= Math.min(o.maxLatency_s, coarseBest + half) + 1e-9; lag += o.latencyStep_s) {
-      const c = costAt(lag);
-      fine.push([lag, c]);
-      if (c < bestC) {
-        bestC = c;
-        best = lag;
-      }
-    }
-    const k = fine.findIndex(([lag]) => lag === best);
-    if (k > 0 && k < fine.length - 1) {
-      const cm = fine[k - 1]![1], c1 = fine[k]![1], cp = fine[k + 1]![1];
-      const den = cm - 2 * c1 + cp;
-      if (den > 0) best += (0.5 * (cm - cp) * o.latencyStep_s) / den;
-    }
+    const done = run.search.advance(costAt, Math.max(1, Math.floor(o.latencyWorkPerFix / run.fixes.length)));
+    this.latency_s = current;
+    for (const f of run.fixes) this.vioAt(f);
+    const res = run.search.result;
+    if (!done || !res) return;
+    this.latencySearch = null;
     // Correlated errors: the chi-square difference counts N/N_eff times too much.
-    const acc = this.window.filter((f) => f.state === 'accepted');
-    const span = acc.length > 1 ? acc[acc.length - 1]!.tArrival - acc[0]!.tArrival : 0;
+    const acc = run.fixes;
+    const span = acc[acc.length - 1]!.tArrival - acc[0]!.tArrival;
     const nEff = Math.max(1, Math.min(acc.length, 1 + span / o.gnssCorrelation_s));
-    const improvement = ((c0 - bestC) * nEff) / acc.length;
+    const improvement = ((res.currentCost - res.bestCost) * nEff) / acc.length;
     // A jump needs two sigmas; a refinement within three steps needs one, so that an early estimate
     // from a few fixes is refined as the window grows instead of staying for the whole session.
-    const adopt = improvement > 4 || (improvement > 1 && Math.abs(best - current) <= 3 * o.latencyStep_s);
-    this.latency_s = adopt ? Math.min(o.maxLatency_s, Math.max(0, best)) : current;
+    const adopt = improvement > 4 || (improvement > 1 && Math.abs(res.best - current) <= 3 * o.latencyStep_s);
+    if (!adopt) return;
+    this.latency_s = Math.min(o.maxLatency_s, Math.max(0, res.best));
     this.refreshVio();
     if (this.filter && this.latency_s !== current) {
       this.filterFollowsLatency();
       this.targetFromFilter();
     }
-    return true;
   }
 
   // ---------------------------------------------------------------- per frame
