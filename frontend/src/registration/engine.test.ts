@@ -14,8 +14,8 @@ const base: WalkOptions = { seed: 7, duration_s: 150, xrHz: 30, yaw_xrToEnu_deg:
 interface Run {
   outputs: RegistrationOutput[];
   firstRegistered_s: number | null;
-  /** Error of a point 10 m ahead of the viewer, metres, for registered frames after `after_s`. */
-  holo(after_s: number): number[];
+  /** Error of a point 10 m ahead of the viewer, metres, for registered frames from `after_s` until `until_s`. */
+  holo(after_s: number, until_s?: number): number[];
   fixRejections: Record<string, number>;
 }
 
@@ -37,10 +37,10 @@ function run(session: WalkSession, name: EstimatorName, options: Record<string, 
     outputs,
     firstRegistered_s: first ? first.t : null,
     fixRejections,
-    holo(after_s: number) {
+    holo(after_s: number, until_s = Infinity) {
       const errs: number[] = [];
       for (const o of outputs) {
-        if (!o.registered || !o.pose || o.t < after_s) continue;
+        if (!o.registered || !o.pose || o.t < after_s || o.t >= until_s) continue;
         const p = session.frame.fromGeodetic(o.pose.lat, o.pose.lon, o.pose.alt + 46);
         const f = qRotate(o.pose.q_viewerToEnu, [0, 0, -10]);
         const truth = session.truthEnu(o.t);
@@ -124,6 +124,16 @@ describe('campata estimator', () => {
     const after = rr.outputs.filter((o) => o.t > 80);
     expect(after.every((o) => o.registered)).toBe(true);
     expect(p95(rr.holo(40))).toBeLessThan(0.08);
+  });
+
+  it('bridges a reset after half a second of lost tracking: the hologram is where it was', () => {
+    const rr = run(makeWalk({ ...base, reset_s: 80, resetLoss_s: 0.5 }), 'campata');
+    expect(rr.outputs.filter((o) => o.t > 40).every((o) => o.registered)).toBe(true);
+    // While the position is held the viewer walks on (25 cm): those frames are not scored.
+    const before = rr.holo(70, 79.5), after = rr.holo(80, 90);
+    const mean = (v: number[]) => v.reduce((a, b) => a + b, 0) / v.length;
+    expect(p95(after)).toBeLessThan(0.08);
+    expect(Math.abs(mean(after) - mean(before))).toBeLessThan(0.01);
   });
 
   it('does not register while standing still: no baseline, no heading', () => {

@@ -24,6 +24,8 @@ export interface WalkOptions {
   standing?: boolean;
   /** A reference-space reset at this time: new origin 3 m away and 70 degrees of yaw. */
   reset_s?: number;
+  /** Tracking lost for this long before the reset: the frames keep the orientation but hold the position (emulatedPosition). */
+  resetLoss_s?: number;
   origin: { lat: number; lon: number; h: number };
 }
 
@@ -98,6 +100,7 @@ export function makeWalk(o: WalkOptions): WalkSession {
   let reset = o.reset_s;
   let biasE = 0, biasN = 0;
   const pending: FixRecord[] = [];
+  let held: XrRecord['position'] | null = null;
   for (let t = 0; t <= o.duration_s + 1e-9; t += dtXr) {
     const tt = Math.round(t * 1e6) / 1e6;
     if (reset !== undefined && tt >= reset) {
@@ -135,11 +138,10 @@ export function makeWalk(o: WalkOptions): WalkSession {
     // Viewer forward = walking direction: ENU heading (ccw from east) -> level frame -> XR yaw about +y from -z.
     const levelHeading = head - yaw;
     const yawXr = levelHeading - Math.PI / 2;
-    records.push({
-      type: 'xr', t: tt,
-      position: { x: lx + 0.0004 * gaussian(rand), y: lz + 0.0004 * gaussian(rand), z: -ly + 0.0004 * gaussian(rand) },
-      orientation: qAboutY(yawXr),
-    });
+    const position = { x: lx + 0.0004 * gaussian(rand), y: lz + 0.0004 * gaussian(rand), z: -ly + 0.0004 * gaussian(rand) };
+    const lost = reset !== undefined && o.resetLoss_s !== undefined && tt >= reset - o.resetLoss_s;
+    if (lost) held ??= position;
+    records.push(lost ? { type: 'xr', t: tt, position: held!, orientation: qAboutY(yawXr), emulated_position: true } : { type: 'xr', t: tt, position, orientation: qAboutY(yawXr) });
   }
   return { records, truthEnu, truthHeading_rad, frame };
 }
