@@ -4,7 +4,7 @@
  * way WebXR defines it.
  */
 import { describe, expect, it } from 'vitest';
-import { bridgeCorrection, bridgeFromMotion, bridgeFromRuntime, type GapSide, type XrRigid } from './bridge.ts';
+import { bridgeCorrection, bridgeFromMotion, bridgeFromRuntime, MAX_POSITION_GAP_S, type GapSide, type XrRigid } from './bridge.ts';
 import { qAboutY, qRotate } from '../math.ts';
 
 /** p_new = Ry(φ) p_old + d. */
@@ -82,10 +82,11 @@ describe('bridging a reset from the motion on both sides of the gap', () => {
     expect(climbing.dy).toBeCloseTo(TRUTH.dy, 12);
   });
 
-  it('does not extrapolate the old position over more than two seconds', () => {
+  it('does not extrapolate the old position over more than MAX_POSITION_GAP_S (2 s)', () => {
     const { old, freshOldOnly } = gapOf(TRUTH, 0, 0);
     const late = { ...freshOldOnly, tPos: old.tPos + 30 };
     const b = bridgeFromMotion(old, late);
+    expect(MAX_POSITION_GAP_S).toBe(2);
     const atTwo = [old.position[0] + old.velocity![0] * 2, old.position[1], old.position[2] + old.velocity![2] * 2];
     const mapped = apply(b, atTwo);
     expect(mapped[0]).toBeCloseTo(late.position[0], 9);
