@@ -82,13 +82,13 @@ describe('bridging a reset from the motion on both sides of the gap', () => {
     expect(climbing.dy).toBeCloseTo(TRUTH.dy, 12);
   });
 
-  it('does not extrapolate the old position over more than MAX_POSITION_GAP_S (2 s)', () => {
+  it('does not extrapolate the old position over more than MAX_POSITION_GAP_S', () => {
     const { old, freshOldOnly } = gapOf(TRUTH, 0, 0);
     const late = { ...freshOldOnly, tPos: old.tPos + 30 };
     const b = bridgeFromMotion(old, late);
-    expect(MAX_POSITION_GAP_S).toBe(2);
-    const atTwo = [old.position[0] + old.velocity![0] * 2, old.position[1], old.position[2] + old.velocity![2] * 2];
-    const mapped = apply(b, atTwo);
+    const cap = MAX_POSITION_GAP_S;
+    const atCap = [old.position[0] + old.velocity![0] * cap, old.position[1], old.position[2] + old.velocity![2] * cap];
+    const mapped = apply(b, atCap);
     expect(mapped[0]).toBeCloseTo(late.position[0], 9);
     expect(mapped[2]).toBeCloseTo(late.position[2], 9);
   });
