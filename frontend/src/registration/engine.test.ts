@@ -136,6 +136,17 @@ describe('campata estimator', () => {
     expect(Math.abs(mean(after) - mean(before))).toBeLessThan(0.01);
   });
 
+  it('takes the runtime reset transform as exact: the estimate goes on as if there had been no reset', () => {
+    const withReset = run(makeWalk({ ...base, reset_s: 80, resetTransform: true }), 'campata');
+    const without = run(makeWalk(base), 'campata');
+    const a = withReset.holo(79, 150), b = without.holo(79, 150);
+    expect(a.length).toBe(b.length);
+    // The two walks differ only in the frame their 0.4 mm XR noise is drawn in.
+    const diff = a.map((e, i) => Math.abs(e - b[i]!)).sort((x, y) => x - y);
+    expect(diff[diff.length >> 1]!).toBeLessThan(0.001);
+    expect(Math.abs(a.reduce((s, e) => s + e, 0) - b.reduce((s, e) => s + e, 0)) / a.length).toBeLessThan(0.0005);
+  });
+
   it('does not register while standing still: no baseline, no heading', () => {
     const still = run(makeWalk({ ...base, standing: true, duration_s: 60 }), 'campata');
     expect(still.firstRegistered_s).toBeNull();

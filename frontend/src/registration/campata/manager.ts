@@ -353,6 +353,8 @@ export class CampataRegistration implements RegistrationEstimator {
     this.windowGeneration++;
     this.reexpress(applied, true);
     this.lastBridgeS = this.track.distance_m;
+    // The runtime's own transform is exact: only a bridge estimated from the motion adds uncertainty.
+    if (transform) return;
     if (this.filter) {
       const o = this.options;
       this.filter.inflate(I_YAW, (o.bridgeYawSigma_deg * DEG) ** 2);

@@ -26,6 +26,8 @@ export interface WalkOptions {
   reset_s?: number;
   /** Tracking lost for this long before the reset: the frames keep the orientation but hold the position (emulatedPosition). */
   resetLoss_s?: number;
+  /** The reset record carries the runtime's transform (the new origin's pose in the old space). */
+  resetTransform?: boolean;
   origin: { lat: number; lon: number; h: number };
 }
 
@@ -105,10 +107,16 @@ export function makeWalk(o: WalkOptions): WalkSession {
     const tt = Math.round(t * 1e6) / 1e6;
     if (reset !== undefined && tt >= reset) {
       // New reference space: the frame's yaw and origin change.
-      records.push({ type: 'reset', t: tt });
       const here = truthEnu(tt);
-      yaw += 70 * DEG;
-      T = [here[0] - 3, here[1] + 1, 0];
+      const newYaw = yaw + 70 * DEG;
+      const newT: [number, number, number] = [here[0] - 3, here[1] + 1, 0];
+      // The new origin in the old level frame, Rz(-yaw)(T' - T); XR (x, y, z) = level (x, z, -y).
+      const c0 = Math.cos(-yaw), s0 = Math.sin(-yaw);
+      const ox = c0 * (newT[0] - T[0]) - s0 * (newT[1] - T[1]), oy = s0 * (newT[0] - T[0]) + c0 * (newT[1] - T[1]);
+      const transform = { position: { x: ox, y: newT[2] - T[2], z: -oy }, orientation: qAboutY(newYaw - yaw) };
+      records.push(o.resetTransform ? { type: 'reset', t: tt, transform } : { type: 'reset', t: tt });
+      yaw = newYaw;
+      T = newT;
       reset = undefined;
     }
     // Fixes due by now (epoch + latency <= t).
