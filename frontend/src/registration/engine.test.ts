@@ -6,6 +6,8 @@ import { describe, expect, it } from 'vitest';
 import { createEstimator, type EstimatorName, type RegistrationOutput } from './index.ts';
 import { makeWalk, type WalkOptions, type WalkSession } from './testing/walk.ts';
 import { qRotate } from './math.ts';
+import type { FeedResult } from './types.ts';
+import type { ResetRecord } from '../session/types.ts';
 import { CampataRegistration } from './campata/manager.ts';
 
 const NAPLES = { lat: 40.86919, lon: 14.25741, h: 148.5 };
@@ -17,12 +19,14 @@ interface Run {
   /** Error of a point 10 m ahead of the viewer, metres, for registered frames from `after_s` until `until_s`. */
   holo(after_s: number, until_s?: number): number[];
   fixRejections: Record<string, number>;
+  resets: FeedResult[];
 }
 
 function run(session: WalkSession, name: EstimatorName, options: Record<string, number> = {}): Run {
   const est = createEstimator(name, options, 46);
   const outputs: RegistrationOutput[] = [];
   const fixRejections: Record<string, number> = {};
+  const resets: FeedResult[] = [];
   for (const r of session.records) {
     if (r.type === 'xr') {
       est.feedXr(r);
@@ -30,13 +34,14 @@ function run(session: WalkSession, name: EstimatorName, options: Record<string, 
     } else if (r.type === 'fix') {
       const res = est.feedFix(r);
       if (!res.accepted) fixRejections[res.reason!] = (fixRejections[res.reason!] ?? 0) + 1;
-    } else est.feedReset(r);
+    } else resets.push(est.feedReset(r));
   }
   const first = outputs.find((o) => o.registered);
   return {
     outputs,
     firstRegistered_s: first ? first.t : null,
     fixRejections,
+    resets,
     holo(after_s: number, until_s = Infinity) {
       const errs: number[] = [];
       for (const o of outputs) {
@@ -145,6 +150,23 @@ describe('campata estimator', () => {
     const diff = a.map((e, i) => Math.abs(e - b[i]!)).sort((x, y) => x - y);
     expect(diff[diff.length >> 1]!).toBeLessThan(0.001);
     expect(Math.abs(a.reduce((s, e) => s + e, 0) - b.reduce((s, e) => s + e, 0)) / a.length).toBeLessThan(0.0005);
+  });
+
+  it('sets aside a reset transform that is not a rigid transform and bridges from the motion', () => {
+    const breakers: ((tr: NonNullable<ResetRecord['transform']>) => void)[] = [
+      (tr) => { tr.position = { x: Number.NaN, y: 0, z: 0 }; },
+      (tr) => { tr.orientation = { x: 0, y: 0, z: 0, w: 0 }; },
+    ];
+    for (const breakIt of breakers) {
+      const walk = makeWalk({ ...base, reset_s: 80, resetTransform: true });
+      for (const r of walk.records) if (r.type === 'reset') breakIt(r.transform!);
+      const rr = run(walk, 'campata');
+      expect(rr.resets).toHaveLength(1);
+      expect(rr.resets[0]!.accepted).toBe(true);
+      expect(rr.resets[0]!.detail).toMatch(/ignored .*bridged from the viewer's motion/);
+      expect(rr.outputs.filter((o) => o.t > 40).every((o) => o.registered && Number.isFinite(o.pose!.lat))).toBe(true);
+      expect(p95(rr.holo(80, 150))).toBeLessThan(0.08);
+    }
   });
 
   it('does not register while standing still: no baseline, no heading', () => {

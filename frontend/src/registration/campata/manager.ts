@@ -235,6 +235,14 @@ function newSide(first: XrRecord, frames: readonly XrRecord[]): GapSide {
   return side;
 }
 
+/** Why a runtime reset transform cannot be used, or null when it is a rigid transform. */
+function badTransform(tr: NonNullable<ResetRecord['transform']>): string | null {
+  const p = tr.position, q = tr.orientation;
+  if (!p || !q || ![p.x, p.y, p.z, q.x, q.y, q.z, q.w].every(Number.isFinite)) return 'not finite';
+  const n = Math.hypot(q.x, q.y, q.z, q.w);
+  return Math.abs(n - 1) > 1e-3 ? `orientation is not a rotation (|q| = ${n.toFixed(3)})` : null;
+}
+
 function levelOfXr(x: number, y: number, z: number, out: number[]): number[] {
   out[0] = x;
   out[1] = -z;
@@ -328,9 +336,11 @@ export class CampataRegistration implements RegistrationEstimator {
 
   feedReset(r: ResetRecord): FeedResult {
     if (!Number.isFinite(r.t)) return rejected('invalid', 'non-finite reset time');
-    // Bridge on the first pose of the new space: the viewer did not move between the two frames.
-    this.pendingResetBridge = r.transform ? { transform: r.transform } : {};
-    return ACCEPTED;
+    // Bridged on the first pose of the new space (./bridge.ts). The space was reset whatever its
+    // transform says: one that is not a rigid transform is set aside and the motion bridges the reset.
+    const bad = r.transform ? badTransform(r.transform) : null;
+    this.pendingResetBridge = r.transform && !bad ? { transform: r.transform } : {};
+    return bad ? { accepted: true, detail: `reset transform ignored (${bad}): bridged from the viewer's motion` } : ACCEPTED;
   }
 
   /**
