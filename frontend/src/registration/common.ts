@@ -1,5 +1,6 @@
 /**
- * Pieces both estimators share: sample gates for XR poses and fixes, the geoid-undulation tracker
+ * Pieces both estimators share: sample gates for XR poses and fixes, the time gate of each stream,
+ * the geoid-undulation tracker
  * (fixes carry MSL and ellipsoidal heights; ENU frames need the latter), and the builder of the
  * per-frame output from a yaw and a translation.
  */
@@ -13,25 +14,71 @@ function finite(...v: number[]): boolean {
   return true;
 }
 
-/** Gate an XR pose: finite, unit-able quaternion, time not going back. */
-export function gateXr(r: XrRecord, lastT: number): FeedResult | null {
+/** Gate an XR pose: finite, unit-able quaternion (its time is the stream clock's, {@link StreamClock}). */
+export function gateXr(r: XrRecord): FeedResult | null {
   const p = r.position;
   const q = r.orientation;
   if (!p || !q || !finite(r.t, p.x, p.y, p.z, q.x, q.y, q.z, q.w)) return rejected('invalid', 'non-finite XR pose');
   const n = Math.hypot(q.x, q.y, q.z, q.w);
   if (n < 0.5 || n > 1.5) return rejected('invalid', `orientation is not a rotation (|q| = ${n.toFixed(3)})`);
-  if (r.t < lastT) return rejected('out-of-order', `t=${r.t} s before the previous XR pose at ${lastT} s`);
+  return null;
+}
+
+/**
+ * The time gate of one sample stream (XR poses, or fixes). A sample earlier than the stream's latest
+ * is refused. A jump ahead by more than `maxJump_s` is taken only once `confirm` samples in a row
+ * carry on from it (as after the page was paused); until then it is refused as a corrupt timestamp.
+ * A refused sample does not move the clock, so one bad timestamp cannot lock the stream out.
+ */
+export class StreamClock {
+  private t = -Infinity;
+  private jumped = 0;
+  private jumpedT = -Infinity;
+
+  constructor(
+    private readonly what: string,
+    private readonly maxJump_s = 10,
+    private readonly confirm = 5,
+  ) {}
+
+  /** Time of the latest sample taken, seconds (−Infinity before the first). */
+  get last(): number {
+    return this.t;
+  }
+
+  /** Take a sample at `t` (null: the clock is now at `t`), or say why not. */
+  take(t: number): FeedResult | null {
+    if (t < this.t) return rejected('out-of-order', `${this.what} at t=${t} s before the previous one at ${this.t} s`);
+    if (Number.isFinite(this.t) && t - this.t > this.maxJump_s) {
+      this.jumped = this.jumped > 0 && t >= this.jumpedT ? this.jumped + 1 : 1;
+      this.jumpedT = t;
+      if (this.jumped < this.confirm) {
+        return rejected('invalid', `${this.what} at t=${t} s, ${(t - this.t).toFixed(1)} s after the previous one: taken once ${this.confirm} in a row carry on from it`);
+      }
+    }
+    this.jumped = 0;
+    this.t = t;
+    return null;
+  }
+}
+
+/**
+ * Gate a fix against the XR clock it shares: a fix needs XR poses to be matched to, and one that
+ * arrives more than `maxAhead_s` after the latest pose has none (or a corrupt timestamp).
+ */
+export function gateFixAgainstXr(r: FixRecord, lastXrT: number, maxAhead_s = 5): FeedResult | null {
+  if (!Number.isFinite(lastXrT)) return rejected('no-vio', 'no XR pose yet');
+  if (r.t - lastXrT > maxAhead_s) return rejected('no-vio', `fix at t=${r.t} s, ${(r.t - lastXrT).toFixed(1)} s after the latest XR pose`);
   return null;
 }
 
 /** Gate a fix's numbers: finite latitude/longitude in range, finite or absent heights and accuracies. */
-export function gateFixNumbers(r: FixRecord, lastT: number): FeedResult | null {
+export function gateFixNumbers(r: FixRecord): FeedResult | null {
   if (!finite(r.t, r.lat, r.lon) || Math.abs(r.lat) > 90 || Math.abs(r.lon) > 180) return rejected('invalid', 'latitude/longitude missing or out of range');
   for (const [k, v] of [['alt', r.alt], ['alt_ellipsoid', r.alt_ellipsoid], ['hacc', r.hacc], ['vacc', r.vacc]] as const) {
     if (v !== null && v !== undefined && !Number.isFinite(v)) return rejected('invalid', `${k} is not a finite number`);
   }
   if (r.hacc !== null && r.hacc !== undefined && r.hacc < 0) return rejected('invalid', 'negative hacc');
-  if (r.t < lastT) return rejected('out-of-order', `fix at t=${r.t} s before the previous fix at ${lastT} s`);
   if (r.fix === 'none') return rejected('too-inaccurate', 'receiver reports no fix');
   if (r.hacc === null || r.hacc === undefined) return rejected('too-inaccurate', 'fix without horizontal accuracy');
   return null;

@@ -263,11 +263,41 @@ describe('gates', () => {
     expect(est.feedFix({ ...fix, lat: Number.NaN }).reason).toBe('invalid');
     expect(est.feedFix({ ...fix, hacc: 3.2, fix: 'single' }).reason).toBe('too-inaccurate');
     expect(est.feedFix({ ...fix, hacc: null }).reason).toBe('too-inaccurate');
-    expect(est.feedFix({ ...fix, t: 1, lat: 40 }).accepted || true).toBe(true);
+    // One XR pose at t = 2 s: nothing 0.18 s earlier to match this fix to.
+    expect(est.feedFix(fix).reason).toBe('stale');
+    expect(est.feedFix({ ...fix, t: 1.9 }).reason).toBe('out-of-order');
+    expect(est.feedFix({ ...fix, t: 20 }).reason).toBe('no-vio');
     const paper = createEstimator('paper');
     expect(paper.feedFix(fix).reason).toBe('no-vio');
     expect(est.output().registered).toBe(false);
     expect(est.output().pose).toBeNull();
+  });
+
+  for (const name of ['campata', 'paper'] as const) {
+    it(`${name}: a corrupt timestamp costs only its own sample`, () => {
+      const clean = run(makeWalk(base), name);
+      const walk = makeWalk(base);
+      for (const type of ['xr', 'fix'] as const) {
+        const i = walk.records.findIndex((r) => r.type === type && r.t > 60);
+        walk.records.splice(i, 0, { ...walk.records[i]!, t: 1e12 } as (typeof walk.records)[number]);
+      }
+      const bad = run(walk, name);
+      const extra = Object.entries(bad.fixRejections).filter(([k, v]) => v !== (clean.fixRejections[k] ?? 0));
+      expect(extra).toEqual([['no-vio', (clean.fixRejections['no-vio'] ?? 0) + 1]]);
+      // A clock moved to 1e12 s would refuse every later pose and fix: the holograms would freeze.
+      expect(p95(bad.holo(60))).toBeCloseTo(p95(clean.holo(60)), 3);
+    });
+  }
+
+  it('takes XR poses again after a pause once five in a row carry on from the jump', () => {
+    const est = createEstimator('campata');
+    const q = { x: 0, y: 0, z: 0, w: 1 };
+    const at = (t: number) => est.feedXr({ type: 'xr', t, position: { x: 0, y: 0, z: 0 }, orientation: q });
+    expect(at(1).accepted).toBe(true);
+    const after = [61, 61.02, 61.04, 61.06, 61.08, 61.1].map((t) => at(t));
+    expect(after.slice(0, 4).map((r) => r.reason)).toEqual(['invalid', 'invalid', 'invalid', 'invalid']);
+    expect(after.slice(4).every((r) => r.accepted)).toBe(true);
+    expect(at(61.05).reason).toBe('out-of-order');
   });
 });
 

@@ -26,7 +26,7 @@ import { ACCEPTED, rejected } from '../types.ts';
 import { DEG, viewerYawInXr_rad, wrapPi } from '../math.ts';
 import { VioTrack } from '../track.ts';
 import { EnuFrame } from '../../geo/wgs84.ts';
-import { UndulationTracker, gateFixNumbers, gateXr, makeTransform, notYet, registeredOutput, viewerToEnu } from '../common.ts';
+import { StreamClock, UndulationTracker, gateFixAgainstXr, gateFixNumbers, gateXr, makeTransform, notYet, registeredOutput, viewerToEnu } from '../common.ts';
 import { bridgeCorrection, bridgeFromMotion, bridgeFromRuntime, type GapSide, type XrRigid } from './bridge.ts';
 import { LatencySearch } from './latency.ts';
 import { allocDriftInput, solveAlignment, solveAlignmentDrift, type DriftAlignment, type DriftInput, type YawPrior } from './align.ts';
@@ -259,8 +259,8 @@ export class CampataRegistration implements RegistrationEstimator {
   private window: WindowFix[] = [];
   private input: DriftInput;
   private lastXr: XrRecord | null = null;
-  private lastXrT = -Infinity;
-  private lastFixT = -Infinity;
+  private readonly xrClock = new StreamClock('XR pose');
+  private readonly fixClock = new StreamClock('fix', 3600);
   private latency_s: number;
   private clockOffset_s = Infinity;
   private readonly clockOffsets: number[] = [];
@@ -299,7 +299,7 @@ export class CampataRegistration implements RegistrationEstimator {
   // ---------------------------------------------------------------- XR
 
   feedXr(r: XrRecord): FeedResult {
-    const g = gateXr(r, this.lastXrT);
+    const g = gateXr(r) ?? this.xrClock.take(r.t);
     if (g) return g;
     const prev = this.lastXr;
     if (this.hold && (r.emulated_position || this.pendingResetBridge)) this.finishHold();
@@ -315,7 +315,6 @@ export class CampataRegistration implements RegistrationEstimator {
         this.bridge(prev, r, undefined);
       }
     }
-    this.lastXrT = r.t;
     this.lastXr = r;
     this.recentYaw.push([r.t, viewerYawInXr_rad(r.orientation)]);
     if (this.recentYaw.length > RATE_FRAMES) this.recentYaw.shift();
@@ -459,9 +458,8 @@ export class CampataRegistration implements RegistrationEstimator {
 
   feedFix(r: FixRecord): FeedResult {
     const o = this.options;
-    const g = gateFixNumbers(r, this.lastFixT);
+    const g = gateFixNumbers(r) ?? gateFixAgainstXr(r, this.xrClock.last) ?? this.fixClock.take(r.t);
     if (g) return g;
-    this.lastFixT = r.t;
     // A fix is matched against the track: a bridge still waiting for its new frames settles first.
     if (this.hold) this.finishHold();
     this.undulation.update(r);
@@ -661,7 +659,7 @@ export class CampataRegistration implements RegistrationEstimator {
       this.solve(true);
       if (this.registered) this.startFilter();
     }
-    this.updateMode(this.lastXrT);
+    this.updateMode(this.xrClock.last);
   }
 
   // ---------------------------------------------------------------- filter
@@ -1072,7 +1070,7 @@ export class CampataRegistration implements RegistrationEstimator {
   output(): RegistrationOutput {
     const xr = this.lastXr;
     const lat = this.latency_s;
-    if (!xr) return notYet(Number.isFinite(this.lastXrT) ? this.lastXrT : 0, this._mode, 'waiting for XR tracking', lat);
+    if (!xr) return notYet(Number.isFinite(this.xrClock.last) ? this.xrClock.last : 0, this._mode, 'waiting for XR tracking', lat);
     if (!this.registered || !this.shown || !this.frame) {
       const why = this.window.length === 0 ? 'waiting for RTK fixes' : this.reason;
       return notYet(xr.t, this._mode, why, lat);

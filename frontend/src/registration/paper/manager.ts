@@ -43,7 +43,7 @@ import type { FeedResult, RegistrationEstimator, RegistrationMode, RegistrationO
 import { ACCEPTED, rejected } from '../types.ts';
 import { DEG, wrapPi, xrToLevel } from '../math.ts';
 import { VioTrack } from '../track.ts';
-import { UndulationTracker, gateFixNumbers, gateXr, makeTransform, notYet, registeredOutput, viewerToEnu } from '../common.ts';
+import { StreamClock, UndulationTracker, gateFixAgainstXr, gateFixNumbers, gateXr, makeTransform, notYet, registeredOutput, viewerToEnu } from '../common.ts';
 import { earthRadiusAt_m, greatCircleBearing_deg, originFromObserver, projectForward, projectReverse } from './equirect.ts';
 import { HACC_MIN_M, accuracyWeight, weightedMean, weightedMeanLongitude_deg } from './filter.ts';
 import { bearingUncertainty_deg } from './alignment.ts';
@@ -116,8 +116,8 @@ export class PaperRegistration implements RegistrationEstimator {
   private track = new VioTrack();
   private undulation: UndulationTracker;
   private lastXr: XrRecord | null = null;
-  private lastXrT = -Infinity;
-  private lastFixT = -Infinity;
+  private readonly xrClock = new StreamClock('XR pose');
+  private readonly fixClock = new StreamClock('fix', 3600);
   private fixes: StoredFix[] = [];
   private segment: SegmentStart | null = null;
   private azimuths: AzimuthSample[] = [];
@@ -141,9 +141,8 @@ export class PaperRegistration implements RegistrationEstimator {
   }
 
   feedXr(r: XrRecord): FeedResult {
-    const g = gateXr(r, this.lastXrT);
+    const g = gateXr(r) ?? this.xrClock.take(r.t);
     if (g) return g;
-    this.lastXrT = r.t;
     this.lastXr = r;
     this.track.push(r.t, r.position.x, r.position.y, r.position.z);
     this.track.trimBefore(r.t - 5);
@@ -166,9 +165,8 @@ export class PaperRegistration implements RegistrationEstimator {
   }
 
   feedFix(r: FixRecord): FeedResult {
-    const g = gateFixNumbers(r, this.lastFixT);
+    const g = gateFixNumbers(r) ?? gateFixAgainstXr(r, this.xrClock.last) ?? this.fixClock.take(r.t);
     if (g) return g;
-    this.lastFixT = r.t;
     this.undulation.update(r);
     const alt = this.undulation.mslOf(r);
     if (alt === null) return rejected('invalid', 'fix without altitude');
@@ -304,7 +302,7 @@ export class PaperRegistration implements RegistrationEstimator {
 
   output(): RegistrationOutput {
     const xr = this.lastXr;
-    const t = xr ? xr.t : this.lastXrT;
+    const t = xr ? xr.t : this.xrClock.last;
     const latency = this.options.latency_s;
     if (!xr) return notYet(Number.isFinite(t) ? t : 0, this._mode, 'waiting for XR tracking', latency);
     if (this.yaw_rad === null) {
