@@ -114,6 +114,24 @@ describe('campata estimator', () => {
     expect(p95(lying.holo(40))).toBeLessThan(0.07);
   });
 
+  it('rejects fixes that are right in plan but 0.5 m off in height, and keeps the hologram height', () => {
+    const lying = run(makeWalk({ ...base, lie: { from_s: 60, to_s: 75, offset_m: 0, up_m: 0.5 } }), 'campata');
+    expect(lying.fixRejections['residual-outlier']).toBeGreaterThanOrEqual(14);
+    expect(p95(lying.holo(40))).toBeLessThan(0.07);
+  });
+
+  it('follows a height offset that persists past a multipath episode (re-anchors on it)', () => {
+    const walk = makeWalk({ ...base, lie: { from_s: 60, to_s: 1e9, offset_m: 0, up_m: 0.3 } });
+    const rr = run(walk, 'campata');
+    // Held back for the 30 s a multipath episode may last, then taken: the height follows the receiver.
+    expect(rr.fixRejections['residual-outlier']).toBeGreaterThanOrEqual(25);
+    expect(rr.fixRejections['residual-outlier']).toBeLessThanOrEqual(40);
+    const last = rr.outputs[rr.outputs.length - 1]!;
+    const up = walk.frame.fromGeodetic(last.pose!.lat, last.pose!.lon, last.pose!.alt + 46)[2]! - walk.truthEnu(last.t)[2];
+    expect(up).toBeGreaterThan(0.25);
+    expect(up).toBeLessThan(0.35);
+  });
+
   it('estimates a 0.5 s latency it was not told about', () => {
     const walk5 = makeWalk({ ...base, latency_s: 0.5, duration_s: 120 });
     const est = new CampataRegistration();

@@ -514,16 +514,19 @@ export class CampataRegistration implements RegistrationEstimator {
     let verdict: FeedResult = ACCEPTED;
     const sol = this.target;
     if (sol && this.registered) {
-      let res: number, gate: number, afterOutage: boolean;
+      // Horizontal: residual and gate; vertical: the same for the height (a receiver can lie in height alone).
+      let res: number, gate: number, resV: number, gateV: number, afterOutage: boolean;
+      const fl = o.outlierFloor_m * o.outlierFloor_m;
       const inn = this.filter ? this.filter.predict(this.epochOf(f), this.measurementOf(f)) : null;
       if (inn) {
         // Mahalanobis distance of the innovation, its covariance widened by the residual floor.
-        const fl = o.outlierFloor_m * o.outlierFloor_m;
         const sxx = inn.sxx + fl, syy = inn.syy + fl;
         const det = sxx * syy - inn.sxy * inn.sxy;
         const d2 = (syy * inn.dx * inn.dx - 2 * inn.sxy * inn.dx * inn.dy + sxx * inn.dy * inn.dy) / det;
         res = Math.hypot(inn.dx, inn.dy);
         gate = res * (o.outlierGate / Math.sqrt(Math.max(d2, 1e-12)));
+        resV = Math.abs(inn.dz);
+        gateV = o.outlierGate * Math.sqrt(inn.szz + fl);
         afterOutage = Math.sqrt(Math.max(0, inn.sxx + inn.syy - f.hacc * f.hacc)) > 0.1;
       } else {
         const c = Math.cos(sol.yaw), s = Math.sin(sol.yaw);
@@ -532,12 +535,18 @@ export class CampataRegistration implements RegistrationEstimator {
         res = Math.hypot(f.enu[0]! - px, f.enu[1]! - py);
         const sPred = this.predictedSigmaPos(f.s);
         gate = o.outlierGate * Math.hypot(f.hacc, sPred, o.outlierFloor_m);
+        resV = Math.abs(f.enu[2]! - (f.a[2]! + sol.tz + sol.dz * (f.s - sol.sRef)));
+        gateV = o.outlierGate * Math.hypot(f.vacc, this.sigmaAltAtFix_m, o.driftFraction * Math.max(0, f.s - this.lastAcceptedS), o.outlierFloor_m);
         afterOutage = sPred > 0.1;
       }
-      if (res > gate || afterOutage) {
+      const lying = res > gate || resV > gateV;
+      if (lying || afterOutage) {
         f.state = 'pending';
-        f.suspect = res > gate;
-        verdict = rejected(res > gate ? 'residual-outlier' : 'pending', `residual ${res.toFixed(3)} m against the VIO-predicted track (gate ${gate.toFixed(3)} m)`);
+        f.suspect = lying;
+        const why = res > gate || !lying
+          ? `residual ${res.toFixed(3)} m against the VIO-predicted track (gate ${gate.toFixed(3)} m)`
+          : `height residual ${resV.toFixed(3)} m against the VIO-predicted track (gate ${gateV.toFixed(3)} m)`;
+        verdict = rejected(lying ? 'residual-outlier' : 'pending', why);
       }
     }
     this.window.push(f);
@@ -608,11 +617,15 @@ export class CampataRegistration implements RegistrationEstimator {
       ty.push(f.enu[1]! - (s * f.a[0]! + c * f.a[1]!) - sol.dy * (f.s - sol.sRef));
     }
     const mx = median(tx), my = median(ty);
+    // The height the held-back fixes imply for the track.
+    const dzs = pend.map((f) => f.enu[2]! - f.a[2]! - sol.dz * (f.s - sol.sRef));
+    const mz = median(dzs);
     // Consistent with each other up to the fixes' accuracy plus the heading lever over their span.
     for (let i = 0; i < pend.length; i++) {
       const f = pend[i]!;
       const tol = 3 * Math.hypot(f.hacc, o.outlierFloor_m) + this.sigmaHeadingAtFix_rad * Math.hypot(f.a[0]! - pend[0]!.a[0]!, f.a[1]! - pend[0]!.a[1]!);
       if (Math.hypot(tx[i]! - mx, ty[i]! - my) > tol) return false;
+      if (Math.abs(dzs[i]! - mz) > 3 * Math.hypot(f.vacc, o.outlierFloor_m)) return false;
     }
     const firstPending = pend[pend.length - 1]!;
     // After an outage (not a suspected lie) the heading the older fixes gave is kept as a prior, its
@@ -622,8 +635,7 @@ export class CampataRegistration implements RegistrationEstimator {
     // The older accepted fixes disagree with these by more than their drift explains: stop using them for translation.
     const shift = Math.hypot(mx - sol.tx, my - sol.ty);
     // Vertical: the shift the held-back fixes imply for the height (often none: VIO keeps the height well).
-    const dzs = pend.map((f) => f.enu[2]! - f.a[2]! - sol.dz * (f.s - sol.sRef));
-    const shiftV = median(dzs) - sol.tz;
+    const shiftV = mz - sol.tz;
     for (const f of this.window) {
       if (f === firstPending) break;
       if (f.state === 'accepted') {

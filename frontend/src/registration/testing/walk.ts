@@ -18,8 +18,8 @@ export interface WalkOptions {
   hacc_m: number;
   /** Fixes per second. Default 1. */
   fixHz?: number;
-  /** Fixes in [from, to) seconds are off by `offset_m` east while reporting hacc_m. */
-  lie?: { from_s: number; to_s: number; offset_m: number };
+  /** Fixes in [from, to) seconds are off by `offset_m` east (and `up_m` up) while reporting hacc_m. */
+  lie?: { from_s: number; to_s: number; offset_m: number; up_m?: number };
   /** Stand still for the whole session. */
   standing?: boolean;
   /** A reference-space reset at this time: new origin 3 m away and 70 degrees of yaw. */
@@ -128,8 +128,9 @@ export function makeWalk(o: WalkOptions): WalkSession {
       biasN = biasPhi * biasN + biasQ * (o.hacc_m / Math.SQRT2) * gaussian(rand);
       let e = g[0] + biasE + 0.3 * (o.hacc_m / Math.SQRT2) * gaussian(rand);
       const n = g[1] + biasN + 0.3 * (o.hacc_m / Math.SQRT2) * gaussian(rand);
-      if (o.lie && epoch >= o.lie.from_s && epoch < o.lie.to_s) e += o.lie.offset_m;
-      const geo = frame.toGeodetic(e, n, g[2] + 0.01 * gaussian(rand));
+      const lying = o.lie !== undefined && epoch >= o.lie.from_s && epoch < o.lie.to_s;
+      if (lying) e += o.lie!.offset_m;
+      const geo = frame.toGeodetic(e, n, g[2] + 0.01 * gaussian(rand) + (lying ? o.lie!.up_m ?? 0 : 0));
       pending.push({
         type: 'fix', t: Math.round((epoch + o.latency_s) * 1e6) / 1e6, lat: geo.lat_deg, lon: geo.lon_deg,
         alt: geo.h_ellipsoid_m - 46, alt_ellipsoid: geo.h_ellipsoid_m, hacc: o.hacc_m, vacc: 1.7 * o.hacc_m, fix: 'fixed',
