@@ -132,6 +132,29 @@ describe('campata estimator', () => {
     expect(up).toBeLessThan(0.35);
   });
 
+  it('drops a fix 11 m off before the first registration instead of registering on it', () => {
+    const walk = makeWalk(base);
+    const f = walk.records.find((r) => r.type === 'fix' && r.t > 6)!;
+    if (f.type === 'fix') f.lat += 1e-4;
+    const rr = run(walk, 'campata');
+    const clean = run(makeWalk(base), 'campata');
+    // Without the drop it registered on it and refused every later fix: 10 m of error for the whole walk.
+    expect(rr.fixRejections['residual-outlier'] ?? 0).toBe(0);
+    expect(p95(rr.holo(30))).toBeCloseTo(p95(clean.holo(30)), 3);
+  });
+
+  it('registers again when the fixes disagree with its yaw for longer than a multipath episode', () => {
+    // The receiver drifts 10 cm/s north while reporting 1.5 cm for the first 15 s: the first
+    // registration takes a rotated track, and no shift makes the later fixes fit it.
+    const walk = makeWalk({ ...base, duration_s: 120 });
+    for (const r of walk.records) if (r.type === 'fix' && r.t < 15) r.lat += (((0.1 * r.t) / 6371000) * 180) / Math.PI;
+    const rr = run(walk, 'campata');
+    expect(p95(rr.holo(15, 40))).toBeGreaterThan(1);
+    expect(rr.fixRejections['residual-outlier']).toBeLessThanOrEqual(35);
+    expect(p95(rr.holo(70))).toBeLessThan(0.06);
+    expect(rr.outputs.filter((o) => o.t > 70).every((o) => o.registered && o.mode === 'rtk')).toBe(true);
+  });
+
   it('estimates a 0.5 s latency it was not told about', () => {
     const walk5 = makeWalk({ ...base, latency_s: 0.5, duration_s: 120 });
     const est = new CampataRegistration();

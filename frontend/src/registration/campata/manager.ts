@@ -624,8 +624,9 @@ export class CampataRegistration implements RegistrationEstimator {
     for (let i = 0; i < pend.length; i++) {
       const f = pend[i]!;
       const tol = 3 * Math.hypot(f.hacc, o.outlierFloor_m) + this.sigmaHeadingAtFix_rad * Math.hypot(f.a[0]! - pend[0]!.a[0]!, f.a[1]! - pend[0]!.a[1]!);
-      if (Math.hypot(tx[i]! - mx, ty[i]! - my) > tol) return false;
-      if (Math.abs(dzs[i]! - mz) > 3 * Math.hypot(f.vacc, o.outlierFloor_m)) return false;
+      const agrees = Math.hypot(tx[i]! - mx, ty[i]! - my) <= tol && Math.abs(dzs[i]! - mz) <= 3 * Math.hypot(f.vacc, o.outlierFloor_m);
+      // No single shift explains them: after a multipath episode's length the registration itself is in doubt.
+      if (!agrees) return suspect && this.reregister(pend);
     }
     const firstPending = pend[pend.length - 1]!;
     // After an outage (not a suspected lie) the heading the older fixes gave is kept as a prior, its
@@ -654,6 +655,34 @@ export class CampataRegistration implements RegistrationEstimator {
       for (let i = pend.length - 1; i > 0; i--) this.filterUpdate(pend[i]!);
     }
     this.onAccepted(pend[0]!);
+    return true;
+  }
+
+  /**
+   * The fixes held back for longer than a multipath episode lasts disagree with the registration in
+   * a way no shift explains (its yaw is wrong: a receiver that drifted while it reported centimetres
+   * before the first registration): register again from them alone, if they agree among themselves.
+   * The holograms move to the new registration at once: the old one was off by decimetres or more.
+   */
+  private reregister(pend: WindowFix[]): boolean {
+    const last = pend[0]!;
+    const states = this.window.map((f) => f.state);
+    for (const f of this.window) if (f.state === 'accepted') f.state = 'outlier';
+    for (const f of pend) f.state = 'accepted';
+    const sol = this.solveRobust(true, last);
+    if (!sol || this.worstUnexplained(sol, last)) {
+      this.window.forEach((f, i) => (f.state = states[i]!));
+      return false;
+    }
+    this.filter = null;
+    this.filterFix = null;
+    this.yawPrior = null;
+    this.registered = false;
+    this.shown = null;
+    this._mode = 'aligning';
+    this.windowGeneration++;
+    // As for a first registration: the window solve registers (its gate permitting), the filter starts from it.
+    this.onAccepted(last);
     return true;
   }
 
@@ -856,16 +885,15 @@ export class CampataRegistration implements RegistrationEstimator {
     return solveAlignmentDrift(this.input, start, this.options.driftFraction, this.options.driftVerticalFraction, withCovariance, this.yawPriorNow());
   }
 
-  /** Iteratively reweighted solve (Cauchy loss); updates the target transform and sigmas. */
-  private solve(robust: boolean): void {
+  /** Iteratively reweighted solve of the window's accepted fixes (Cauchy loss, four passes when robust). */
+  private solveRobust(robust: boolean, last: WindowFix): DriftAlignment | null {
     const o = this.options;
     for (const f of this.window) if (f.state === 'accepted') f.robust = 1;
     let sol: DriftAlignment | null = null;
     const iters = robust ? 4 : 1;
-    const last = this.window[this.window.length - 1]!;
     for (let it = 0; it < iters; it++) {
       sol = this.solveOnce(false, false);
-      if (!sol) return;
+      if (!sol) return null;
       if (it === iters - 1) break;
       const c = Math.cos(sol.yaw_rad), s = Math.sin(sol.yaw_rad);
       for (const f of this.window) {
@@ -877,6 +905,48 @@ export class CampataRegistration implements RegistrationEstimator {
         const u = Math.hypot(rx, ry) / sig / o.cauchyScale;
         f.robust = 1 / (1 + u * u);
       }
+    }
+    return sol;
+  }
+
+  /** The accepted fix furthest outside the outlier gate of `sol` (in plan or in height), or null. */
+  private worstUnexplained(sol: DriftAlignment, last: WindowFix): WindowFix | null {
+    const o = this.options;
+    const c = Math.cos(sol.yaw_rad), s = Math.sin(sol.yaw_rad);
+    let worst: WindowFix | null = null;
+    let worstRatio = 1;
+    for (const f of this.window) {
+      if (f.state !== 'accepted' || !Number.isFinite(f.a[0]!)) continue;
+      const ds = f.s - last.s;
+      const rx = f.enu[0]! - (c * f.a[0]! - s * f.a[1]! + sol.tx + sol.dx * ds);
+      const ry = f.enu[1]! - (s * f.a[0]! + c * f.a[1]! + sol.ty + sol.dy * ds);
+      const rz = f.enu[2]! - (f.a[2]! + sol.tz + sol.dz * ds);
+      const gateH = o.outlierGate * Math.hypot(Math.sqrt(2 * this.varianceH(f, last)), o.outlierFloor_m);
+      const gateV = o.outlierGate * Math.hypot(f.vacc, Math.sqrt(f.bridgeVarV), o.outlierFloor_m);
+      const ratio = Math.max(Math.hypot(rx, ry) / gateH, Math.abs(rz) / gateV);
+      if (ratio > worstRatio) {
+        worstRatio = ratio;
+        worst = f;
+      }
+    }
+    return worst;
+  }
+
+  /** Iteratively reweighted solve (Cauchy loss); updates the target transform and sigmas. */
+  private solve(robust: boolean): void {
+    const o = this.options;
+    let sol: DriftAlignment | null = null;
+    const last = this.window[this.window.length - 1]!;
+    // A gross error pulls the closed-form start so far that the Cauchy weights alone cannot undo it:
+    // a fix the solve cannot explain within the outlier gate is dropped, worst first, and the window
+    // solved again (at most a quarter of it, in case the model rather than a fix is wrong).
+    const accepted = this.window.reduce((k, f) => k + (f.state === 'accepted' ? 1 : 0), 0);
+    for (let dropped = 0; ; dropped++) {
+      sol = this.solveRobust(robust, last);
+      if (!sol || !robust || dropped >= Math.floor(accepted / 4)) break;
+      const worst = this.worstUnexplained(sol, last);
+      if (!worst) break;
+      worst.state = 'outlier';
     }
     if (!sol) return;
     this.solution = sol;
