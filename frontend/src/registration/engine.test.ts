@@ -155,6 +155,27 @@ describe('campata estimator', () => {
     expect(rr.outputs.filter((o) => o.t > 70).every((o) => o.registered && o.mode === 'rtk')).toBe(true);
   });
 
+  it('follows a step of the receiver clock after three fixes, and is not moved by one late fix', () => {
+    const clean = run(makeWalk(base), 'campata');
+    for (const step_s of [1, -3600]) {
+      const walk = makeWalk(base);
+      for (const r of walk.records) {
+        if (r.type === 'fix' && r.t > 60) r.gnss_time = new Date(Date.parse(r.gnss_time!) + step_s * 1000).toISOString();
+      }
+      const rr = run(walk, 'campata');
+      // Before the three it takes to tell a step from a late fix, two are matched at the wrong epoch.
+      expect(rr.fixRejections).toEqual({ stale: 2 });
+      expect(p95(rr.holo(60))).toBeLessThan(p95(clean.holo(60)) + 0.002);
+    }
+    const late = makeWalk(base);
+    const i = late.records.findIndex((r) => r.type === 'fix' && r.t > 60);
+    const [fix] = late.records.splice(i, 1);
+    late.records.splice(i + 24, 0, { ...fix!, t: fix!.t + 0.8 }); // arrives 0.8 s late, after 24 XR frames
+    const rl = run(late, 'campata');
+    expect(rl.fixRejections).toEqual({});
+    expect(p95(rl.holo(60))).toBeCloseTo(p95(clean.holo(60)), 3);
+  });
+
   it('estimates a 0.5 s latency it was not told about', () => {
     const walk5 = makeWalk({ ...base, latency_s: 0.5, duration_s: 120 });
     const est = new CampataRegistration();

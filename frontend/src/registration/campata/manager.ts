@@ -212,6 +212,10 @@ interface Target extends Transform4 {
   sRef: number;
 }
 
+/** An arrival-minus-GNSS offset this far from the running median, seconds, in this many fixes in a row, is a step of the receiver's clock. */
+const CLOCK_STEP_S = 0.5;
+const CLOCK_STEP_FIXES = 3;
+
 /** Frames the yaw rate next to a bridged gap is taken over (the head's turn rate varies within a few frames). */
 const RATE_FRAMES = 3;
 
@@ -479,11 +483,7 @@ export class CampataRegistration implements RegistrationEstimator {
       const ms = Date.parse(r.gnss_time);
       if (Number.isFinite(ms)) {
         gnss_s = ms / 1000;
-        // Arrival minus GNSS epoch = clock offset + latency + jitter: its running median removes the
-        // jitter (each fix is then matched at its own epoch, on the device clock, plus the mean latency).
-        this.clockOffsets.push(r.t - gnss_s);
-        if (this.clockOffsets.length > 61) this.clockOffsets.shift();
-        this.clockOffset_s = median(this.clockOffsets);
+        this.followClockOffset(r.t - gnss_s);
       }
     }
     if (!this.frame) this.frame = new EnuFrame(r.lat, r.lon, hEll);
@@ -557,6 +557,32 @@ export class CampataRegistration implements RegistrationEstimator {
     }
     return verdict;
   }
+
+  /**
+   * Arrival minus GNSS epoch = clock offset + latency + jitter: its running median removes the jitter
+   * (each fix is then matched at its own epoch, on the device clock, plus the mean latency). A late
+   * fix does not move the median; a step of the receiver's clock (a restart, a time correction) shows
+   * as offsets that agree with each other but not with it: after `CLOCK_STEP_FIXES` of them the
+   * median starts again from them, and the fixes already held are re-timed by the step so that their
+   * epochs stay where they were.
+   */
+  private followClockOffset(offset_s: number): void {
+    const step = this.clockStep;
+    if (Number.isFinite(this.clockOffset_s) && Math.abs(offset_s - this.clockOffset_s) > CLOCK_STEP_S) step.push(offset_s);
+    else step.length = 0;
+    if (step.length >= CLOCK_STEP_FIXES && Math.max(...step) - Math.min(...step) < CLOCK_STEP_S) {
+      const delta = median(step) - this.clockOffset_s;
+      for (const f of this.window) if (Number.isFinite(f.gnss_s)) f.gnss_s -= delta;
+      this.clockOffsets.length = 0;
+      this.clockOffsets.push(...step);
+      step.length = 0;
+    } else {
+      this.clockOffsets.push(offset_s);
+      if (this.clockOffsets.length > 61) this.clockOffsets.shift();
+    }
+    this.clockOffset_s = median(this.clockOffsets);
+  }
+  private readonly clockStep: number[] = [];
 
   /** Fill f.a / f.s from the track at the fix epoch for the current latency. */
   private vioAt(f: WindowFix): boolean {
