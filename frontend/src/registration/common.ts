@@ -9,6 +9,12 @@ import type { FeedResult, GeoPose, Indicator, RegistrationMode, RegistrationOutp
 import { rejected } from './types.ts';
 import { matrixFromQuatTranslation, qMul, qNormalize, qXrToEnu } from './math.ts';
 
+/** XR reference spaces are local: a pose further than this from the origin is corrupt, metres. */
+export const MAX_XR_EXTENT_M = 1e5;
+/** Heights a fix can have (the Dead Sea shore to above airliners; geoid and ellipsoid differ by ±110 m), metres. */
+const MIN_HEIGHT_M = -1000;
+const MAX_HEIGHT_M = 20000;
+
 function finite(...v: number[]): boolean {
   for (const x of v) if (!Number.isFinite(x)) return false;
   return true;
@@ -19,6 +25,7 @@ export function gateXr(r: XrRecord): FeedResult | null {
   const p = r.position;
   const q = r.orientation;
   if (!p || !q || !finite(r.t, p.x, p.y, p.z, q.x, q.y, q.z, q.w)) return rejected('invalid', 'non-finite XR pose');
+  if (Math.max(Math.abs(p.x), Math.abs(p.y), Math.abs(p.z)) > MAX_XR_EXTENT_M) return rejected('invalid', `XR position ${Math.hypot(p.x, p.y, p.z).toExponential(2)} m from the origin`);
   const n = Math.hypot(q.x, q.y, q.z, q.w);
   if (n < 0.5 || n > 1.5) return rejected('invalid', `orientation is not a rotation (|q| = ${n.toFixed(3)})`);
   return null;
@@ -77,6 +84,9 @@ export function gateFixNumbers(r: FixRecord): FeedResult | null {
   if (!finite(r.t, r.lat, r.lon) || Math.abs(r.lat) > 90 || Math.abs(r.lon) > 180) return rejected('invalid', 'latitude/longitude missing or out of range');
   for (const [k, v] of [['alt', r.alt], ['alt_ellipsoid', r.alt_ellipsoid], ['hacc', r.hacc], ['vacc', r.vacc]] as const) {
     if (v !== null && v !== undefined && !Number.isFinite(v)) return rejected('invalid', `${k} is not a finite number`);
+  }
+  for (const [k, v] of [['alt', r.alt], ['alt_ellipsoid', r.alt_ellipsoid]] as const) {
+    if (v !== null && v !== undefined && (v < MIN_HEIGHT_M || v > MAX_HEIGHT_M)) return rejected('invalid', `${k} ${v} m is not a height on Earth`);
   }
   if (r.hacc !== null && r.hacc !== undefined && r.hacc < 0) return rejected('invalid', 'negative hacc');
   if (r.fix === 'none') return rejected('too-inaccurate', 'receiver reports no fix');

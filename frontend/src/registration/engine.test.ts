@@ -4,8 +4,8 @@
  */
 import { describe, expect, it } from 'vitest';
 import { createEstimator, type EstimatorName, type RegistrationOutput } from './index.ts';
-import { makeWalk, type WalkOptions, type WalkSession } from './testing/walk.ts';
-import { qRotate } from './math.ts';
+import { makeWalk, mulberry32, type WalkOptions, type WalkSession } from './testing/walk.ts';
+import { qAboutY, qMul, qRotate } from './math.ts';
 import type { FeedResult } from './types.ts';
 import type { ResetRecord } from '../session/types.ts';
 import { CampataRegistration } from './campata/manager.ts';
@@ -350,6 +350,79 @@ describe('gates', () => {
       expect(p95(bad.holo(60))).toBeCloseTo(p95(clean.holo(60)), 3);
     });
   }
+
+  it('refuses positions no XR space or fix can have', () => {
+    const est = createEstimator('campata');
+    const q = { x: 0, y: 0, z: 0, w: 1 };
+    expect(est.feedXr({ type: 'xr', t: 1, position: { x: 1e300, y: 0, z: 0 }, orientation: q }).detail).toMatch(/from the origin/);
+    expect(est.feedXr({ type: 'xr', t: 1, position: { x: 0, y: 1.5, z: 0 }, orientation: q }).accepted).toBe(true);
+    const fix = { type: 'fix' as const, t: 1, lat: 40, lon: 14, alt: 1e6, hacc: 0.02, vacc: 0.03, fix: 'fixed' as const };
+    expect(est.feedFix(fix).detail).toMatch(/not a height on Earth/);
+    expect(est.feedFix({ ...fix, alt: 10, alt_ellipsoid: -5e4 }).detail).toMatch(/not a height on Earth/);
+  });
+
+  it('drops a one-frame glitch of the XR pose instead of bridging it as two resets', () => {
+    const clean = run(makeWalk(base), 'campata');
+    for (const glitch of [{ dx: 5, yaw: 0 }, { dx: 0, yaw: Math.PI / 2 }]) {
+      const walk = makeWalk(base);
+      const i = walk.records.findIndex((r) => r.type === 'xr' && r.t > 70);
+      const r = walk.records[i]!;
+      if (r.type !== 'xr') throw new Error('not an XR record');
+      walk.records[i] = { ...r, position: { ...r.position, x: r.position.x + glitch.dx }, orientation: qMul(qAboutY(glitch.yaw), r.orientation) };
+      const rr = run(walk, 'campata');
+      expect(p95(rr.holo(60))).toBeCloseTo(p95(clean.holo(60)), 3);
+    }
+  });
+
+  it('sets aside a reset transform that contradicts the viewer motion across a one-frame gap', () => {
+    const clean = run(makeWalk({ ...base, reset_s: 80 }), 'campata');
+    const walk = makeWalk({ ...base, reset_s: 80, resetTransform: true });
+    for (const r of walk.records) if (r.type === 'reset') r.transform!.position.x += 1;
+    const rr = run(walk, 'campata');
+    // Bridged from the motion instead: the same as with no transform at all.
+    expect(p95(rr.holo(80, 150))).toBeCloseTo(p95(clean.holo(80, 150)), 3);
+  });
+
+  it('keeps its accuracy through a storm of corrupt records (fuzzed, deterministic)', () => {
+    for (let seed = 1; seed <= 4; seed++) {
+      const rand = mulberry32(seed);
+      const walk = makeWalk({ ...base, duration_s: 200 });
+      const junk = [Number.NaN, Infinity, -Infinity, 1e300, -1e300, 0, -1, 1e-300];
+      const pick = () => junk[Math.floor(rand() * junk.length)]!;
+      const records: typeof walk.records = [];
+      for (const r of walk.records) {
+        records.push(r);
+        if (r.t < 30 || r.t > 120 || rand() > 0.02) continue;
+        const k = Math.floor(rand() * 6);
+        if (r.type === 'xr') {
+          const c = structuredClone(r);
+          if (k === 0) c.position.x = pick();
+          else if (k === 1) c.orientation.w = pick();
+          else if (k === 2) c.t = pick();
+          else if (k === 3) c.t = r.t - 5;
+          else if (k === 4) c.position.z += 3 * pick();
+          else {
+            records.push({ type: 'reset', t: r.t, transform: { position: { x: pick(), y: 0, z: 0 }, orientation: { x: 0, y: 0, z: 0, w: 1 } } });
+            continue;
+          }
+          records.push(c);
+        } else if (r.type === 'fix') {
+          const c = structuredClone(r);
+          if (k === 0) c.lat = pick();
+          else if (k === 1) c.hacc = pick();
+          else if (k === 2) c.t = pick();
+          else if (k === 3) c.alt = pick();
+          else if (k === 4) c.gnss_time = 'not a time';
+          else c.vacc = pick();
+          records.push(c);
+        }
+      }
+      const rr = run({ ...walk, records }, 'campata');
+      expect(everyOutputFinite(rr.outputs)).toBe(true);
+      expect(p95(rr.holo(150))).toBeLessThan(0.05);
+      expect(rr.outputs[rr.outputs.length - 1]!.mode).toBe('rtk');
+    }
+  });
 
   it('takes XR poses again after a pause once five in a row carry on from the jump', () => {
     const est = createEstimator('campata');

@@ -88,3 +88,27 @@ export function bridgeCorrection(applied: XrRigid, better: XrRigid): XrRigid {
     dz: better.dz - (-s * applied.dx + c * applied.dz),
   };
 }
+
+/** A runtime transform may differ from the motion bridge by this much plus what the viewer can move in the gap. */
+const AGREE_POSITION_M = 0.25;
+const AGREE_SPEED_MPS = 2;
+const AGREE_YAW_RAD = (5 * Math.PI) / 180;
+const AGREE_TURN_RADPS = Math.PI / 2;
+
+/**
+ * Do two bridges of the same reset agree, within what the viewer can have moved or turned in the
+ * `gap_s` between the last tracked old pose and the first new one? `at` is a point of the old space
+ * near the viewer, where their positions are compared.
+ */
+export function bridgesAgree(a: XrRigid, b: XrRigid, at: readonly number[], gap_s: number): boolean {
+  const map = (r: XrRigid): number[] => {
+    const c = Math.cos(r.phi), s = Math.sin(r.phi);
+    return [c * at[0]! + s * at[2]! + r.dx, at[1]! + r.dy, -s * at[0]! + c * at[2]! + r.dz];
+  };
+  const pa = map(a), pb = map(b);
+  const gap = Math.max(0, gap_s);
+  return (
+    Math.hypot(pa[0]! - pb[0]!, pa[1]! - pb[1]!, pa[2]! - pb[2]!) <= AGREE_POSITION_M + AGREE_SPEED_MPS * gap &&
+    Math.abs(wrapPi(a.phi - b.phi)) <= AGREE_YAW_RAD + AGREE_TURN_RADPS * gap
+  );
+}

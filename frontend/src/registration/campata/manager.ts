@@ -26,8 +26,8 @@ import { ACCEPTED, rejected } from '../types.ts';
 import { DEG, viewerYawInXr_rad, wrapPi } from '../math.ts';
 import { VioTrack } from '../track.ts';
 import { EnuFrame } from '../../geo/wgs84.ts';
-import { StreamClock, UndulationTracker, gateFixAgainstXr, gateFixNumbers, gateXr, makeTransform, notYet, registeredOutput, viewerToEnu } from '../common.ts';
-import { bridgeCorrection, bridgeFromMotion, bridgeFromRuntime, type GapSide, type XrRigid } from './bridge.ts';
+import { MAX_XR_EXTENT_M, StreamClock, UndulationTracker, gateFixAgainstXr, gateFixNumbers, gateXr, makeTransform, notYet, registeredOutput, viewerToEnu } from '../common.ts';
+import { bridgeCorrection, bridgeFromMotion, bridgeFromRuntime, bridgesAgree, type GapSide, type XrRigid } from './bridge.ts';
 import { LatencySearch } from './latency.ts';
 import { allocDriftInput, solveAlignment, solveAlignmentDrift, type DriftAlignment, type DriftInput, type YawPrior } from './align.ts';
 import { I_D, I_P, I_YAW, RegistrationFilter, type FilterEpoch, type FixMeasurement } from './filter.ts';
@@ -243,6 +243,7 @@ function newSide(first: XrRecord, frames: readonly XrRecord[]): GapSide {
 function badTransform(tr: NonNullable<ResetRecord['transform']>): string | null {
   const p = tr.position, q = tr.orientation;
   if (!p || !q || ![p.x, p.y, p.z, q.x, q.y, q.z, q.w].every(Number.isFinite)) return 'not finite';
+  if (Math.max(Math.abs(p.x), Math.abs(p.y), Math.abs(p.z)) > MAX_XR_EXTENT_M) return 'its origin is further than the XR space reaches';
   const n = Math.hypot(q.x, q.y, q.z, q.w);
   return Math.abs(n - 1) > 1e-3 ? `orientation is not a rotation (|q| = ${n.toFixed(3)})` : null;
 }
@@ -308,17 +309,46 @@ export class CampataRegistration implements RegistrationEstimator {
     const prev = this.lastXr;
     if (this.hold && (r.emulated_position || this.pendingResetBridge)) this.finishHold();
     if (this.pendingResetBridge && prev) {
+      this.jumped = null;
       this.bridge(prev, r, this.pendingResetBridge.transform);
       this.pendingResetBridge = null;
-    } else if (prev && r.t - prev.t < 0.1 && !r.emulated_position && !prev.emulated_position) {
-      // A discontinuity with no reset record: the runtime re-localised without telling.
-      const jump = Math.hypot(r.position.x - prev.position.x, r.position.y - prev.position.y, r.position.z - prev.position.z);
-      const dyaw = Math.abs(wrapPi(viewerYawInXr_rad(r.orientation) - viewerYawInXr_rad(prev.orientation)));
-      if (jump > this.options.resetJump_m || dyaw > this.options.resetYaw_deg * DEG) {
+    } else if (this.jumped && prev) {
+      // The frame after a discontinuity with no reset record tells a one-frame glitch of the runtime
+      // (this one carries on from the frame before it: the jumped frame is dropped) from a re-localisation
+      // (this one carries on from the jumped frame: bridge there, then take both).
+      const j = this.jumped;
+      this.jumped = null;
+      if (!this.breaks(prev, r, 2)) {
+        // a glitch: nothing to do
+      } else if (!this.breaks(j, r, 1)) {
         if (this.hold) this.finishHold();
-        this.bridge(prev, r, undefined);
+        this.bridge(prev, j, undefined);
+        this.takeFrame(j);
+      } else {
+        this.jumped = r;
+        return rejected('invalid', 'XR pose discontinuous with the frames before it: held until the next frame tells a glitch from a re-localisation');
       }
+    } else if (prev && this.breaks(prev, r, 1)) {
+      this.jumped = r;
+      return rejected('invalid', 'XR pose discontinuous with the frame before it: held until the next frame tells a glitch from a re-localisation');
     }
+    this.takeFrame(r);
+    return ACCEPTED;
+  }
+
+  /**
+   * A discontinuity between tracked frames at most `frames` XR frames apart (< 0.1 s each): a jump
+   * of more than `resetJump_m` or a turn of more than `resetYaw_deg`.
+   */
+  private breaks(a: XrRecord, b: XrRecord, frames: number): boolean {
+    if (b.t - a.t >= 0.1 * frames || a.emulated_position || b.emulated_position) return false;
+    const jump = Math.hypot(b.position.x - a.position.x, b.position.y - a.position.y, b.position.z - a.position.z);
+    const dyaw = Math.abs(wrapPi(viewerYawInXr_rad(b.orientation) - viewerYawInXr_rad(a.orientation)));
+    return jump > this.options.resetJump_m || dyaw > this.options.resetYaw_deg * DEG;
+  }
+
+  /** A frame taken: the latest pose, the yaw rate, the track (or a bridge's hold), the mode and the blend. */
+  private takeFrame(r: XrRecord): void {
     this.lastXr = r;
     this.recentYaw.push([r.t, viewerYawInXr_rad(r.orientation)]);
     if (this.recentYaw.length > RATE_FRAMES) this.recentYaw.shift();
@@ -334,8 +364,10 @@ export class CampataRegistration implements RegistrationEstimator {
     }
     this.updateMode(r.t);
     this.blend(r);
-    return ACCEPTED;
   }
+
+  /** A frame that broke continuity with the one before it, waiting for the next to say which it was. */
+  private jumped: XrRecord | null = null;
 
   feedReset(r: ResetRecord): FeedResult {
     if (!Number.isFinite(r.t)) return rejected('invalid', 'non-finite reset time');
@@ -354,20 +386,19 @@ export class CampataRegistration implements RegistrationEstimator {
    * track until `bridgeRefine_s` of them refine it ({@link finishHold}).
    */
   private bridge(prevOld: XrRecord, firstNew: XrRecord, transform: ResetRecord['transform'] | undefined): void {
-    let applied: XrRigid;
-    if (transform) {
-      applied = bridgeFromRuntime(transform);
-    } else {
-      const old = this.oldSide(prevOld);
-      applied = bridgeFromMotion(old, newSide(firstNew, []));
-      this.hold = { old, applied, frames: [] };
-    }
+    const old = this.oldSide(prevOld);
+    const fromMotion = bridgeFromMotion(old, newSide(firstNew, []));
+    // A runtime transform that contradicts the viewer's own motion across the gap is a runtime fault.
+    let runtime = transform ? bridgeFromRuntime(transform) : null;
+    if (runtime && !bridgesAgree(runtime, fromMotion, old.position, firstNew.t - old.tPos)) runtime = null;
+    const applied = runtime ?? fromMotion;
+    if (!runtime) this.hold = { old, applied, frames: [] };
     this.recentYaw.length = 0;
     this.windowGeneration++;
     this.reexpress(applied, true);
     this.lastBridgeS = this.track.distance_m;
     // The runtime's own transform is exact: only a bridge estimated from the motion adds uncertainty.
-    if (transform) return;
+    if (runtime) return;
     if (this.filter) {
       const o = this.options;
       this.filter.inflate(I_YAW, (o.bridgeYawSigma_deg * DEG) ** 2);
