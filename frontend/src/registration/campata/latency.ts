@@ -81,7 +81,8 @@ export class LatencySearch {
         this.best = lag;
       }
     }
-    if (this.phase !== 'done' && this.queue.length === 0 && this.phase === 'fine') this.nextPhase();
+    // The last fine candidate done: finish now, so the result is there without another call.
+    if (this.phase === 'fine' && this.queue.length === 0) this.nextPhase();
     return this.phase === 'done';
   }
 

@@ -269,6 +269,8 @@ export class CampataRegistration implements RegistrationEstimator {
   private latency_s: number;
   private clockOffset_s = Infinity;
   private readonly clockOffsets: number[] = [];
+  /** Offsets in a row that disagree with the running median (a clock step in the making). */
+  private readonly clockStep: number[] = [];
   private lastLatencySearchT = -Infinity;
   private solution: DriftAlignment | null = null;
   private target: Target | null = null;
@@ -613,7 +615,6 @@ export class CampataRegistration implements RegistrationEstimator {
     }
     this.clockOffset_s = median(this.clockOffsets);
   }
-  private readonly clockStep: number[] = [];
 
   /** Fill f.a / f.s from the track at the fix epoch for the current latency. */
   private vioAt(f: WindowFix): boolean {
