@@ -234,6 +234,11 @@ def _pool(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
 
 # --- targets ------------------------------------------------------------------------------------------
 
+NO_PAPER_ANSWER = ("multipath", "latency-0.5-jitter", "tracking-reset", "tracking-reset-transform")
+"""Scenarios where the paper's method has no answer: campata must halve its p95 and stay within 1.3x
+the floor (tracking resets with and without the runtime's transform)."""
+
+
 def targets(name: str, figs: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
     """The issue's targets for scenario ``name`` (informational)."""
     out: list[dict[str, Any]] = []
@@ -258,9 +263,9 @@ def targets(name: str, figs: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
         add("heading error p95 <= 0.25 deg", hp, 0.25, hp is not None and hp <= 0.25)
     if p is not None and p95(p) is not None:
         add("campata beats paper (p95 cm)", p95(c), p95(p), p95(c) is not None and p95(c) < p95(p))
-        if name in ("multipath", "latency-0.5-jitter", "tracking-reset"):
+        if name in NO_PAPER_ANSWER:
             add("campata p95 <= paper p95 / 2 (cm)", p95(c), p95(p) / 2, p95(c) is not None and p95(c) <= p95(p) / 2)
-    if name in ("multipath", "latency-0.5-jitter", "tracking-reset") and p95(f) is not None:
+    if name in NO_PAPER_ANSWER and p95(f) is not None:
         lim = 1.3 * p95(f)
         add("p95 hologram error <= 1.3 x floor (cm)", p95(c), lim, p95(c) is not None and p95(c) <= lim)
         if p95(sm) is not None:

@@ -26,7 +26,9 @@ by the benchmark beside its figures):
   plus a yaw random walk of 0.01 deg/sqrt(s): about 0.8 % of distance overall (the paper's h;
   0.77 % on average at the end of 6-minute walks);
   vertical drift 0.2 %; white frame noise 0.4 mm and 0.025 deg per axis; the XR frame is
-  'local-floor' with an unknown yaw against North; tracking resets (scenario) restart the frame.
+  'local-floor' with an unknown yaw against North; tracking resets (scenario) restart the frame,
+  their records without the runtime's transform, or with it (``tracking-reset-transform``, the
+  same sessions: the relation a runtime relocalising in its old map would report).
 - **Motion**: 0.5 m/s walks with smooth turns and natural stops, device at 1.45 m, hand sway and
   step bob calibrated on the shared ARKit/ARCore phone traces (see :mod:`.trajectory`).
 - **Geodesy**: exact WGS-84 (the platform's conversions, checked against PROJ); the antenna is at

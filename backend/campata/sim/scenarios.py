@@ -76,6 +76,12 @@ class Scenario:
     """Bursts of fixes that report RTK-fixed accuracy but are off by 0.5-2 m."""
     resets: bool = False
     """Occasional VIO tracking losses followed by a reference-space reset."""
+    reset_transform: bool = False
+    """The reset records carry the runtime's transform between the old and the new space (WebXR
+    reports it when the runtime knows it; without it the page must bridge the reset itself)."""
+    draws_from: str | None = None
+    """Take the random draws of this scenario instead of its own: the same sessions, differing only
+    in what this scenario reports differently."""
     course_deg: float | None = None
     """Mean walking direction (azimuth) the route keeps to, or None for a free route."""
     start_enu_m: tuple[float, float] | None = None
@@ -121,6 +127,12 @@ _SCENARIOS = [
         "tracking-reset",
         "Open sky with VIO tracking lost for 0.5 s every 50-110 s, then a reference-space reset (new origin and yaw).",
         resets=True,
+    ),
+    Scenario(
+        "tracking-reset-transform",
+        "The tracking-reset sessions, with the runtime reporting each reset's transform (as a runtime that "
+        "relocalises in its old map does): what resets cost once the bridge is given.",
+        resets=True, reset_transform=True, draws_from="tracking-reset",
     ),
     Scenario(
         "antimeridian-high-latitude",

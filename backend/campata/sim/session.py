@@ -2,7 +2,7 @@
 
 ``simulate(name, seed)`` is deterministic: the same scenario, seed, duration and RTK rate give the
 same session, byte for byte once written. Each part draws from its own child of
-``SeedSequence([seed, crc32(scenario name)])``.
+``SeedSequence([seed, crc32(scenario name)])`` (of the scenario it draws from, if it names one).
 """
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ class SimulatedSession:
         p_xr = self.vio.p_viewerInXr
         t = self.traj.t
         emulated = self.vio.emulated
-        resets = set(self.vio.reset_indices)
+        resets = dict(zip(self.vio.reset_indices, self.vio.reset_transforms))
 
         g = self.gnss
         flat, flon, fh = self.fixes_geodetic()
@@ -102,7 +102,7 @@ class SimulatedSession:
                 yield fixes[fi][1]
                 fi += 1
             if k in resets:
-                yield '{"type":"reset","t":%.6f}' % t[k]
+                yield self._reset_line(t[k], *resets[k])
             px, py, pz = p_xr[k]
             qx, qy, qz, qw = q_xr[k]
             emu = ',"emulated_position":true' if emulated[k] else ""
@@ -114,6 +114,14 @@ class SimulatedSession:
                    % (t[k], lat[k], _lon180(lon[k]), alt[k], tx, ty, tz, tw))
         for _, line in fixes[fi:]:
             yield line
+
+
+    def _reset_line(self, t: float, r_t: np.ndarray, p_t: np.ndarray) -> str:
+        if not self.scenario.reset_transform:
+            return '{"type":"reset","t":%.6f}' % t
+        qx, qy, qz, qw = quat_from_matrix(r_t)[0] + 0.0  # no -0.0 in the log
+        return ('{"type":"reset","t":%.6f,"transform":{"position":{"x":%.6f,"y":%.6f,"z":%.6f},'
+                '"orientation":{"x":%.9f,"y":%.9f,"z":%.9f,"w":%.9f}}}' % (t, *p_t, qx, qy, qz, qw))
 
 
 def _lon180(lon: float) -> float:
@@ -168,7 +176,8 @@ def assumptions(scenario: Scenario, rtk_hz: int, deck: tuple[float, float] | Non
     if scenario.resets:
         out["tracking_resets"] = (
             f"tracking lost {v.LOST_S} s (emulated_position) then a reset every "
-            f"{v.RESET_GAP_S[0]:.0f}-{v.RESET_GAP_S[1]:.0f} s: new origin and yaw, no transform given"
+            f"{v.RESET_GAP_S[0]:.0f}-{v.RESET_GAP_S[1]:.0f} s: new origin and yaw, "
+            + ("the runtime's transform given (relocalised in the old map)" if scenario.reset_transform else "no transform given")
         )
     return out
 
@@ -191,7 +200,7 @@ def simulate(
     hz = int(rtk_hz if rtk_hz is not None else scenario.rtk_hz)
     if hz not in (1, 5):
         raise ValueError(f"RTK rate must be 1 or 5 Hz, got {rtk_hz}")
-    ss = np.random.SeedSequence([int(seed), zlib.crc32(name.encode())])
+    ss = np.random.SeedSequence([int(seed), zlib.crc32((scenario.draws_from or name).encode())])
     r_traj, r_vio, r_gnss = (np.random.default_rng(s) for s in ss.spawn(3))
 
     site = scenario.site

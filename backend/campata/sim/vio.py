@@ -20,6 +20,8 @@ new segment and a new frame):
 - tracking resets (scenario ``tracking-reset``): tracking is lost for :data:`LOST_S` (WebXR reports
   ``emulatedPosition``: the position freezes, the orientation keeps coming from the IMU), then the
   reference space is reset: a new origin below the viewer and a new yaw; the drift starts afresh.
+  Each reset also carries the transform a runtime that relocalises in its old map would report
+  (:attr:`VioTrack.reset_transforms`); scenarios choose whether the log shows it.
 """
 
 from __future__ import annotations
@@ -68,6 +70,10 @@ class VioTrack:
     p_vioInEnu: np.ndarray
     """(N, 3) the VIO's belief of the viewer position, in site ENU axes (drift included, frame
     noise and emulated freezes excluded)."""
+    reset_transforms: list[tuple[np.ndarray, np.ndarray]]
+    """Per reset: the pose of the new XR origin in the old XR space (rotation (3, 3), position (3,)),
+    as WebXR's reset event states it (p_old = R p_new + t), from the old tracking carried on through
+    the loss: what a runtime that relocalises the viewer in its old map would report."""
 
 
 def reset_schedule(rng: np.random.Generator, t: np.ndarray) -> list[int]:
@@ -132,6 +138,12 @@ def simulate_vio(rng: np.random.Generator, traj: Trajectory, resets: bool) -> Vi
     r_seg = r_xr[segment]
     p_xr = np.einsum("nji,nj->ni", r_seg, p_noisy - o_xr[segment])
     r_v_xr = np.transpose(r_seg, (0, 2, 1)) @ r_vio
+    reset_transforms = [
+        _reset_transform(r_xr[s - 1], o_xr[s - 1], r_xr[s], o_xr[s], yaw_err[a - 1],
+                         p_vio[a - 1] + rot_z(yaw_err[a - 1]) @ dp_true[a - 1] + drift_rate[a - 1] * ds[a - 1],
+                         traj.p_viewerInEnu[a])
+        for s, a in enumerate(reset_idx, start=1)
+    ]
     return VioTrack(
         p_viewerInXr=p_xr,
         r_viewerToXr=r_v_xr,
@@ -142,4 +154,15 @@ def simulate_vio(rng: np.random.Generator, traj: Trajectory, resets: bool) -> Vi
         p_xrOriginInEnu=o_xr,
         yaw_error_deg=yaw_err,
         p_vioInEnu=p_vio,
+        reset_transforms=reset_transforms,
     )
+
+
+def _reset_transform(r_old, o_old, r_new, o_new, yaw_err_old_deg, belief_old, belief_new):
+    """The new XR origin's pose in the old XR space at a reset: the old tracking, carried on to the
+    reset frame, believes the viewer at ``belief_old`` (ENU) with its yaw off by ``yaw_err_old_deg``;
+    the new one at ``belief_new`` with no yaw error. XR coordinates map to ENU as ``r @ x + o``."""
+    r_t = r_old.T @ rot_z(yaw_err_old_deg) @ r_new
+    p_old = r_old.T @ (belief_old - o_old)
+    p_new = r_new.T @ (belief_new - o_new)
+    return r_t, p_old - r_t @ p_new

@@ -31,8 +31,9 @@ def test_open_sky_targets_compare_against_the_floor_and_the_paper():
 def test_where_the_paper_has_no_answer_campata_must_halve_its_p95():
     t = {x["target"]: x["result"] for x in reg.targets("multipath", _figs(6.0, 12.5, 5.0))}
     assert t["campata p95 <= paper p95 / 2 (cm)"] == "PASS" and t["p95 hologram error <= 1.3 x floor (cm)"] == "PASS"
-    t = {x["target"]: x["result"] for x in reg.targets("tracking-reset", _figs(6.6, 12.5, 5.0))}
-    assert t["campata p95 <= paper p95 / 2 (cm)"] == "MISS" and t["p95 hologram error <= 1.3 x floor (cm)"] == "MISS"
+    for name in ("tracking-reset", "tracking-reset-transform"):
+        t = {x["target"]: x["result"] for x in reg.targets(name, _figs(6.6, 12.5, 5.0))}
+        assert t["campata p95 <= paper p95 / 2 (cm)"] == "MISS" and t["p95 hologram error <= 1.3 x floor (cm)"] == "MISS"
 
 
 def test_without_the_replay_cli_the_floor_is_still_scored_and_the_run_fails(tmp_path, monkeypatch, capsys):

@@ -9,7 +9,7 @@ import pytest
 
 from campata.sim import simulate
 from campata.sim import trajectory as tr
-from campata.sim.rotations import rotation_angle_deg
+from campata.sim.rotations import matrix_from_quat, rotation_angle_deg
 
 
 def test_vio_drift_is_about_0_8_percent_of_distance_travelled():
@@ -47,6 +47,42 @@ def test_tracking_resets_emit_a_reset_record_and_restart_the_xr_frame(session_lo
         assert all(r.get("emulated_position") for r in before)
         assert len({(r["position"]["x"], r["position"]["z"]) for r in before}) == 1
     assert recs[0]["events"]["resets_t"] == [recs[i]["t"] for i in idx]
+
+
+def _xr_to_enu(xrs: list[dict], truth: dict, frame, undulation_m: float, at: dict) -> tuple[np.ndarray, np.ndarray]:
+    """XR-space-to-ENU rotation implied by XR records and the truth at the same frames (their mean,
+    so the frame noise averages out), and the XR origin in ENU it implies at the record ``at``."""
+    q = lambda d: np.array([d["x"], d["y"], d["z"], d["w"]])  # noqa: E731
+    ms = [matrix_from_quat(q(truth[r["t"]]["q_viewer_to_enu"]))[0] @ matrix_from_quat(q(r["orientation"]))[0].T for r in xrs]
+    u, _, vt = np.linalg.svd(np.mean(ms, axis=0))
+    m = u @ vt
+    tr = truth[at["t"]]
+    p = frame.to_enu(tr["lat"], tr["lon"], tr["alt"] + undulation_m).reshape(3)
+    return m, p - m @ np.array([at["position"][k] for k in "xyz"])
+
+
+def test_a_reset_transform_relates_the_two_spaces_as_the_truth_does(session_log):
+    s, recs, _ = session_log("tracking-reset-transform", 1)
+    plain = session_log("tracking-reset", 1)[1]
+    # The same session as tracking-reset: only the reset records differ, by their transform.
+    assert [r for r in recs[1:] if r["type"] != "reset"] == [r for r in plain[1:] if r["type"] != "reset"]
+    resets = [r for r in recs if r["type"] == "reset"]
+    assert [r["t"] for r in resets] == [r["t"] for r in plain if r["type"] == "reset"]
+    assert len(resets) >= 3 and not any("transform" in r for r in plain if r["type"] == "reset")
+    xr = [r for r in recs if r["type"] == "xr"]
+    truth = {r["t"]: r for r in recs if r["type"] == "truth"}
+    n = recs[0]["geoid_undulation_m"]
+    for reset in resets:
+        k = next(i for i, r in enumerate(xr) if r["t"] >= reset["t"])
+        kp = max(i for i in range(k) if not xr[i].get("emulated_position"))
+        # Old space: orientation from the frames of the loss (the IMU keeps it), origin at the last
+        # tracked position; new space: its first half second, origin at its first frame.
+        m_old, o_old = _xr_to_enu(xr[kp + 1 : k], truth, s.frame, n, at=xr[kp])
+        m_new, o_new = _xr_to_enu(xr[k : k + 30], truth, s.frame, n, at=xr[k])
+        tr = reset["transform"]
+        r_t = matrix_from_quat(np.array([tr["orientation"][c] for c in "xyzw"]))[0]
+        assert rotation_angle_deg((m_old.T @ m_new) @ r_t.T) < 0.05
+        assert np.linalg.norm(m_old.T @ (o_new - o_old) - np.array([tr["position"][c] for c in "xyz"])) < 0.01
 
 
 def test_walking_is_about_half_a_metre_per_second_with_turns_and_natural_stops():
