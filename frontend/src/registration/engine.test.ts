@@ -231,6 +231,23 @@ describe('campata estimator', () => {
     }
   });
 
+  it('asks for a turn while a straight walk leaves the heading open, and is green after the corner', () => {
+    // The walk's first leg runs 20 m east (2-42 s): lateral VIO drift and a heading error look alike.
+    const r = run(makeWalk({ ...base, duration_s: 70 }), 'campata');
+    const straight = r.outputs.filter((o) => o.registered && o.t < 40);
+    expect(straight.length).toBeGreaterThan(100);
+    for (const o of straight) {
+      expect(o.indicator).toBe('yellow');
+      expect(o.sigma_heading_deg!).toBeGreaterThan(0.3);
+      expect(o.reason).toMatch(/turn once/);
+    }
+    const after = r.outputs.filter((o) => o.t > 50);
+    for (const o of after) {
+      expect(o.indicator).toBe('green');
+      expect(o.sigma_heading_deg!).toBeLessThan(0.3);
+    }
+  });
+
   it('does not register while standing still: no baseline, no heading', () => {
     const still = run(makeWalk({ ...base, standing: true, duration_s: 60 }), 'campata');
     expect(still.firstRegistered_s).toBeNull();

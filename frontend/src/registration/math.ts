@@ -128,3 +128,30 @@ export function qFromRotationMatrix(m: readonly number[]): Quat {
   }
   return qNormalize(q);
 }
+
+/**
+ * How far points spread across their main direction: the square root of the ratio of the smaller
+ * to the larger principal variance of their horizontal (x, y) coordinates. 0 for points on a line,
+ * 1 for a round cloud; 0 for fewer than two distinct points.
+ */
+export function crossSpread(xs: readonly number[], ys: readonly number[]): number {
+  const n = Math.min(xs.length, ys.length);
+  if (n < 2) return 0;
+  let mx = 0, my = 0;
+  for (let i = 0; i < n; i++) {
+    mx += xs[i]!;
+    my += ys[i]!;
+  }
+  mx /= n;
+  my /= n;
+  let sxx = 0, syy = 0, sxy = 0;
+  for (let i = 0; i < n; i++) {
+    const dx = xs[i]! - mx, dy = ys[i]! - my;
+    sxx += dx * dx;
+    syy += dy * dy;
+    sxy += dx * dy;
+  }
+  const half = 0.5 * (sxx + syy), root = Math.hypot(0.5 * (sxx - syy), sxy);
+  const major = half + root, minor = Math.max(0, half - root);
+  return major > 0 ? Math.sqrt(minor / major) : 0;
+}

@@ -23,7 +23,7 @@
 import type { FixRecord, ResetRecord, XrRecord } from '../../session/types.ts';
 import type { FeedResult, RegistrationEstimator, RegistrationMode, RegistrationOutput, Indicator } from '../types.ts';
 import { ACCEPTED, rejected } from '../types.ts';
-import { DEG, viewerYawInXr_rad, wrapPi } from '../math.ts';
+import { DEG, crossSpread, viewerYawInXr_rad, wrapPi } from '../math.ts';
 import { VioTrack } from '../track.ts';
 import { EnuFrame } from '../../geo/wgs84.ts';
 import { MAX_XR_EXTENT_M, StreamClock, UndulationTracker, gateFixAgainstXr, gateFixNumbers, gateXr, makeTransform, notYet, registeredOutput, viewerToEnu } from '../common.ts';
@@ -213,6 +213,8 @@ interface Target extends Transform4 {
 }
 
 /** An arrival-minus-GNSS offset this far from the running median, seconds, in this many fixes in a row, is a step of the receiver's clock. */
+/** The accepted fixes lie along one line when their cross spread (math.ts) is below this: a straight walk. */
+const STRAIGHT_WALK_SPREAD = 0.1;
 const CLOCK_STEP_S = 0.5;
 const CLOCK_STEP_FIXES = 3;
 
@@ -284,6 +286,8 @@ export class CampataRegistration implements RegistrationEstimator {
   private sigmaAltAtFix_m = Infinity;
   private pendingResetBridge: { transform?: ResetRecord['transform'] } | null = null;
   private reason = 'waiting for XR tracking';
+  /** The window's accepted fixes lie along one line (updated per accepted fix; see walkedStraight). */
+  private straightWalk = false;
   private readonly s4 = [0, 0, 0, 0];
   private readonly l3 = [0, 0, 0];
 
@@ -759,6 +763,22 @@ export class CampataRegistration implements RegistrationEstimator {
       if (this.registered) this.startFilter();
     }
     this.updateMode(this.xrClock.last);
+    this.straightWalk = this.walkedStraight();
+  }
+
+  /**
+   * Have the window's accepted fixes been walked along one line? Then VIO drift across the walk and
+   * a heading error look alike, and the heading stays as uncertain as the drift prior makes it until
+   * the walk turns (the status says so).
+   */
+  private walkedStraight(): boolean {
+    const xs: number[] = [], ys: number[] = [];
+    for (const f of this.window) {
+      if (f.state !== 'accepted' || !Number.isFinite(f.a[0]!)) continue;
+      xs.push(f.a[0]!);
+      ys.push(f.a[1]!);
+    }
+    return xs.length >= 2 && crossSpread(xs, ys) < STRAIGHT_WALK_SPREAD;
   }
 
   // ---------------------------------------------------------------- filter
@@ -1243,7 +1263,9 @@ export class CampataRegistration implements RegistrationEstimator {
       reason = `no RTK for ${(xr.t - this.lastAcceptedT).toFixed(0)} s: following VIO (${ds.toFixed(0)} m walked)`;
     } else if (sigHead > o.greenHeadingSigma_deg) {
       indicator = 'yellow';
-      reason = `heading settling (${sigHead.toFixed(2)} deg): keep walking`;
+      reason = this.straightWalk
+        ? `heading settling (${sigHead.toFixed(2)} deg): turn once (on a straight walk VIO drift looks like a heading error)`
+        : `heading settling (${sigHead.toFixed(2)} deg): keep walking`;
     } else if (sigPos > o.greenPosSigma_m) {
       indicator = 'yellow';
       reason = `position settling (${(sigPos * 100).toFixed(1)} cm)`;
