@@ -115,7 +115,6 @@ class SimulatedSession:
         for _, line in fixes[fi:]:
             yield line
 
-
     def _reset_line(self, t: float, r_t: np.ndarray, p_t: np.ndarray) -> str:
         if not self.scenario.reset_transform:
             return '{"type":"reset","t":%.6f}' % t

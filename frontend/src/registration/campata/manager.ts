@@ -212,9 +212,9 @@ interface Target extends Transform4 {
   sRef: number;
 }
 
-/** An arrival-minus-GNSS offset this far from the running median, seconds, in this many fixes in a row, is a step of the receiver's clock. */
 /** The accepted fixes lie along one line when their cross spread (math.ts) is below this: a straight walk. */
 const STRAIGHT_WALK_SPREAD = 0.1;
+/** An arrival-minus-GNSS offset this far from the running median, seconds, in this many fixes in a row, is a step of the receiver's clock. */
 const CLOCK_STEP_S = 0.5;
 const CLOCK_STEP_FIXES = 3;
 
