@@ -56,8 +56,8 @@ def _xr_to_enu(xrs: list[dict], truth: dict, frame, undulation_m: float, at: dic
     ms = [matrix_from_quat(q(truth[r["t"]]["q_viewer_to_enu"]))[0] @ matrix_from_quat(q(r["orientation"]))[0].T for r in xrs]
     u, _, vt = np.linalg.svd(np.mean(ms, axis=0))
     m = u @ vt
-    tr = truth[at["t"]]
-    p = frame.to_enu(tr["lat"], tr["lon"], tr["alt"] + undulation_m).reshape(3)
+    here = truth[at["t"]]
+    p = frame.to_enu(here["lat"], here["lon"], here["alt"] + undulation_m).reshape(3)
     return m, p - m @ np.array([at["position"][k] for k in "xyz"])
 
 
@@ -79,10 +79,10 @@ def test_a_reset_transform_relates_the_two_spaces_as_the_truth_does(session_log)
         # tracked position; new space: its first half second, origin at its first frame.
         m_old, o_old = _xr_to_enu(xr[kp + 1 : k], truth, s.frame, n, at=xr[kp])
         m_new, o_new = _xr_to_enu(xr[k : k + 30], truth, s.frame, n, at=xr[k])
-        tr = reset["transform"]
-        r_t = matrix_from_quat(np.array([tr["orientation"][c] for c in "xyzw"]))[0]
+        given = reset["transform"]
+        r_t = matrix_from_quat(np.array([given["orientation"][c] for c in "xyzw"]))[0]
         assert rotation_angle_deg((m_old.T @ m_new) @ r_t.T) < 0.05
-        assert np.linalg.norm(m_old.T @ (o_new - o_old) - np.array([tr["position"][c] for c in "xyz"])) < 0.01
+        assert np.linalg.norm(m_old.T @ (o_new - o_old) - np.array([given["position"][c] for c in "xyz"])) < 0.01
 
 
 def test_walking_is_about_half_a_metre_per_second_with_turns_and_natural_stops():
