@@ -7,6 +7,7 @@
  */
 
 import { expect, test, type Browser } from '@playwright/test';
+import { TEXT } from '../../src/ui/text.ts';
 import type { ModelGeoreference } from '../../src/xr/placement.ts';
 import { startPlatform, type RunningPlatform } from '../support/platform.ts';
 
@@ -33,7 +34,11 @@ async function openAt(browser: Browser, token: string) {
   await page.fill('#point input[name=lon]', '14.25741');
   await page.click('#point button[type=submit]');
   await page.waitForFunction(() => (window as unknown as { campataAr: { holograms: { size: number } } }).campataAr.holograms.size > 0, undefined, { timeout: 60_000 });
-  await page.click('#correction-toggle');
+  // The toggle beside the shutter: named from the page's text table, its caption shown.
+  const toggle = page.getByRole('button', { name: TEXT['ar.correction'], exact: true });
+  await expect(toggle).toHaveText(TEXT['ar.correction.open']);
+  await toggle.click();
+  await expect(toggle).toHaveAttribute('aria-expanded', 'true');
   return { context, page };
 }
 

@@ -28,7 +28,7 @@ export const TEXT = {
   'ar.shutter': 'Take photo',
   'ar.session.upload': 'Upload the recorded session',
   'ar.correction': 'Model height',
-  'ar.correction.open': '↕',
+  'ar.correction.open': 'Model height',
   'ar.correction.up': '▲ 5 cm',
   'ar.correction.down': '▼ 5 cm',
   'ar.correction.left': '⟲ 0.1°',
