@@ -21,7 +21,17 @@ models
   ``orphan-model-graph``     a model graph of no model in the index: dropped;
   ``model-without-graph``    a parsed model whose graph is empty: parsed again (a job);
   ``model-stuck``            a model queued or parsing with no job running for it: queued again;
-  ``orphan-model-object``    an IFC file or a model's object in the lake no model refers to: removed.
+  ``orphan-model-object``    an IFC file or a model's object in the lake no model refers to: removed;
+field sessions
+  ``session-without-object`` a recorded session in the graph whose log is missing from the lake: its
+                             record is removed (reported lost);
+  ``session-duplicate-value`` a session with two values of a property it has once (two uploads of
+                             the same log at once): the earliest ``dateSubmitted`` is kept, of the
+                             other values the smallest, with one author throughout;
+  ``orphan-session-object``  a log under ``sessions/`` that no session record names (an upload cut
+                             short between its object and its record, which was never acknowledged):
+                             removed once it is older than ``upload_grace_s``; a younger one may be
+                             an upload finishing right now and is left for a later run.
 
 Read-only without ``repair``; repairs use the same idempotent steps as the use cases, so fsck can
 run while the platform serves (a photo being ingested right now holds a live intent and is left
@@ -189,11 +199,81 @@ def _check_models(platform: Platform, report: FsckReport) -> None:
     report.checked.update(models=len(models), model_graphs=len(graphs), model_objects=count)
 
 
+SESSION_SINGLE_VALUED = ("sha256", "byteSize", "durationS", "recordCounts", "sessionSource", "authorName",
+                         "dateSubmitted", "created", "receiver", "device", "startLatitude", "startLongitude",
+                         "inScene", "original", "creator", "wasAttributedTo")
+"""Properties a session record has at most once (``services.sessions._triples``)."""
+
+UPLOAD_GRACE_S = 600.0
+"""How old an orphan session log must be before a repair removes it. A session upload writes its
+log and then its record a few milliseconds later (``services.sessions.create_session``), so a log
+without a record for this long belongs to an upload that died."""
+
+
+def _session_property(name: str) -> str:
+    if name in ("dateSubmitted", "created", "creator"):
+        return vocab.DCTERMS + name
+    return (vocab.PROV if name == "wasAttributedTo" else vocab.CAMPATA) + name
+
+
+@dataclass
+class _Sessions:
+    recorded: set[str]
+    """The session ids (SHA-256 of the log) the graph holds."""
+    duplicates: dict[str, dict[str, list[str]]]
+    """id -> property -> its values (lexical forms), for properties with more than one."""
+    objects: dict[str, object]
+    """lake key under ``sessions/`` -> ObjectInfo."""
+
+
+def _sessions(platform: Platform) -> _Sessions:
+    from campata.services.sessions import SESSIONS_GRAPH
+
+    graph = f"<{SESSIONS_GRAPH}>"
+    recorded = {str(r["sha"]) for r in platform.graph.select(
+        f"SELECT DISTINCT ?sha WHERE {{ GRAPH {graph} {{ ?s a <{vocab.CAMPATA}Session> ; <{vocab.CAMPATA}sha256> ?sha }} }}")}
+    values = " ".join(f"<{_session_property(n)}>" for n in SESSION_SINGLE_VALUED)
+    duplicates: dict[str, dict[str, list[str]]] = defaultdict(dict)
+    for r in platform.graph.select(
+            f"SELECT ?sha ?p (GROUP_CONCAT(?v; separator='\u001f') AS ?vs) WHERE {{"
+            f" GRAPH {graph} {{ ?s a <{vocab.CAMPATA}Session> ; <{vocab.CAMPATA}sha256> ?sha ; ?p ?o }}"
+            f" VALUES ?p {{ {values} }} BIND(STR(?o) AS ?v) }} GROUP BY ?sha ?p HAVING (COUNT(DISTINCT ?o) > 1)"):
+        duplicates[str(r["sha"])][str(r["p"])] = sorted(set(str(r["vs"]).split("\u001f")))
+    objects = {info.key: info for info in platform.lake.list("sessions/")}
+    return _Sessions(recorded, dict(duplicates), objects)
+
+
+def _check_sessions(platform: Platform, report: FsckReport) -> None:
+    from campata.services.sessions import lake_key
+
+    add = report.problems.append
+    ss = _sessions(platform)
+    for sha in sorted(ss.recorded):
+        if lake_key(sha) not in ss.objects:
+            add(Problem("session-without-object", sha, f"{lake_key(sha)} is missing from the lake"))
+        for prop, vals in sorted(ss.duplicates.get(sha, {}).items()):
+            add(Problem("session-duplicate-value", sha, f"{len(vals)} values of <{prop}>: {', '.join(vals)[:300]}"))
+    named = {lake_key(sha) for sha in ss.recorded}
+    for key, info in sorted(ss.objects.items()):
+        if key not in named:
+            age = _age_s(info)
+            written = f", written {age:.0f} s ago" if age is not None else ""
+            add(Problem("orphan-session-object", key, f"no session record names it{written}"))
+    report.checked.update(sessions=len(ss.recorded), session_objects=len(ss.objects))
+
+
+def _age_s(info) -> float | None:
+    from datetime import UTC, datetime
+
+    return (datetime.now(UTC) - info.modified).total_seconds() if info.modified is not None else None
+
+
 def check(platform: Platform) -> FsckReport:
     """Every mismatch between lake, graph and index (module docstring); changes nothing."""
     report = FsckReport()
     _check_photos(platform, report)
     _check_models(platform, report)
+    _check_sessions(platform, report)
     return report
 
 
@@ -240,7 +320,7 @@ def _remove_photo(platform: Platform, sha: str) -> None:
         platform.lake.delete(key)
 
 
-def repair(platform: Platform, report: FsckReport) -> list[str]:
+def repair(platform: Platform, report: FsckReport, *, upload_grace_s: float = UPLOAD_GRACE_S) -> list[str]:
     """Mend what ``report`` found (module docstring); returns what was done, one line each."""
     from campata.images.validate import make_renditions, open_jpeg
     from campata.services import models as model_service
@@ -324,6 +404,51 @@ def repair(platform: Platform, report: FsckReport) -> list[str]:
     for p in kinds.get("orphan-model-object", []):
         platform.lake.delete(p.subject)
         done.append(f"removed the orphan object {p.subject}")
+    done += _repair_sessions(platform, kinds, upload_grace_s)
+    return done
+
+
+def _repair_sessions(platform: Platform, kinds: dict[str, list[Problem]], upload_grace_s: float) -> list[str]:
+    from campata.services.sessions import SESSIONS_GRAPH, lake_key, session_iri
+    from campata.terms import iri
+
+    done: list[str] = []
+    graph = iri(SESSIONS_GRAPH)
+    for p in kinds.get("session-without-object", []):
+        if platform.lake.stat(lake_key(p.subject)) is None:
+            platform.graph.update(f"DELETE WHERE {{ GRAPH {graph} {{ {iri(session_iri(p.subject))} ?p ?o }} }}")
+            done.append(f"session {p.subject[:12]}: lost (no log in the lake): record removed")
+    if kinds.get("session-duplicate-value"):
+        ss = _sessions(platform)
+        for sha in sorted({p.subject for p in kinds["session-duplicate-value"]}):
+            dups = ss.duplicates.get(sha, {})
+            author = dups.get(_session_property("authorName"))
+            kept_author = min(author) if author else None
+            for prop, vals in sorted(dups.items()):
+                keep = min(vals, key=_order)
+                if kept_author is not None and prop in (_session_property("creator"),
+                                                        _session_property("wasAttributedTo")):
+                    keep = vocab.user_iri(kept_author) if vocab.user_iri(kept_author) in vals else keep
+                subject = iri(session_iri(sha))
+                platform.graph.update(
+                    f"DELETE {{ GRAPH {graph} {{ {subject} {iri(prop)} ?o }} }} WHERE {{ GRAPH {graph} {{ {subject}"
+                    f" {iri(prop)} ?o FILTER(STR(?o) != {_string(keep)}) }} }}")
+                done.append(f"session {sha[:12]}: one <{prop}> kept ({keep[:40]})")
+    orphans = kinds.get("orphan-session-object", [])
+    if orphans:
+        recorded = _sessions(platform).recorded
+        named = {lake_key(sha) for sha in recorded}
+        for p in orphans:
+            info = platform.lake.stat(p.subject)
+            if info is None or p.subject in named:
+                continue
+            age = _age_s(info)
+            if age is not None and age < upload_grace_s:
+                done.append(f"left the session log {p.subject}: written {age:.0f} s ago, an upload may be"
+                            f" finishing it (removed by a run after {upload_grace_s:.0f} s)")
+                continue
+            platform.lake.delete(p.subject)
+            done.append(f"removed the orphan session log {p.subject}")
     return done
 
 

@@ -4,7 +4,9 @@ afterwards the check is clean and what was repaired equals what was there before
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
+import json
 from pathlib import Path
 
 from typer.testing import CliRunner
@@ -15,6 +17,7 @@ from campata.platform import open_platform
 from campata.services import fsck
 from campata.services import models as model_service
 from campata.services import scenes as scene_service
+from campata.services import sessions
 from campata.services.image_graph import graph_iri
 from campata.services.images import image_store, ingest_image, lake_keys
 from tests.backend.images.conftest import gps_exif, jpeg_bytes
@@ -109,5 +112,57 @@ def test_fsck_finds_every_kind_of_mismatch_and_repair_mends_them(shared_data: Pa
         assert vocab.model_iri("gone") not in p.graph.named_graphs()
         requeued = p.index.get_model(model.id)
         assert requeued.status == "queued" and p.index.get_job(requeued.job_id).status == "queued"
+    finally:
+        p.close()
+
+
+def _session_log(n: int) -> bytes:
+    lines = [{"type": "meta", "format": "campata-session", "version": 1, "source": "device"},
+             {"type": "fix", "t": 1.0, "lat": 45.0 + n / 1000, "lon": 7.6, "alt": 240.0, "hacc": 0.02, "fix": "fixed"},
+             {"type": "xr", "t": 1.5 + n}]
+    return "".join(json.dumps(x) + "\n" for x in lines).encode()
+
+
+def test_fsck_finds_the_session_mismatches_and_repair_mends_them(tmp_path: Path) -> None:
+    """A session whose log went missing, one recorded twice by two uploads of the same log at once,
+    and a log whose upload died before its record: found by the CLI; the repair keeps the earliest
+    upload's date and one author, removes the lost record, and the orphan log only once it is old."""
+    data = tmp_path / "data"
+    p = open_platform(settings_for(data), start_jobs=False)
+    try:
+        lost, twice, kept = (sessions.create_session(p, _session_log(n), author=f"ines{n}")[0] for n in range(3))
+        p.lake.delete(sessions.lake_key(lost.id))                                   # session-without-object
+        second = dataclasses.replace(twice, author="vito", uploaded_at="2099-01-01T00:00:00.000Z")
+        p.graph.update(f"INSERT DATA {{ GRAPH <{sessions.SESSIONS_GRAPH}> {{\n"      # session-duplicate-value
+                       + "\n".join(sessions._triples(second)) + "\n} }")
+        orphan_log = _session_log(3)
+        orphan = sessions.lake_key(hashlib.sha256(orphan_log).hexdigest())
+        p.lake.put_bytes(orphan, orphan_log, "application/jsonl")                   # orphan-session-object
+    finally:
+        p.close()
+
+    found = _fsck(data)
+    assert found.exit_code == 1, found.output
+    for kind in ("session-without-object", "session-duplicate-value", "orphan-session-object"):
+        assert f"{kind}:" in found.stdout, (kind, found.stdout)
+    assert "checked" in found.stdout and "3 sessions, 3 session objects" in found.stdout
+
+    repaired = _fsck(data, "--repair")  # the orphan log was written a moment ago: an upload may finish it
+    assert repaired.exit_code == 1, repaired.output
+    assert f"left the session log {orphan}" in repaired.stdout
+    p = open_platform(settings_for(data), start_jobs=False, recover=False, upgrade_graphs=False)
+    try:
+        assert [pr.kind for pr in fsck.check(p).problems] == ["orphan-session-object"]
+        assert p.lake.get_bytes(orphan) == orphan_log
+        report = fsck.check(p)
+        assert fsck.repair(p, report, upload_grace_s=0.0) == [f"removed the orphan session log {orphan}"]
+        assert fsck.check(p).clean
+        assert {s.id for s in sessions.list_sessions(p)} == {twice.id, kept.id}
+        assert sessions.get_session(p, twice.id) == twice
+        subject = f"<{sessions.session_iri(twice.id)}>"
+        people = p.graph.select(f"SELECT ?p ?o WHERE {{ GRAPH <{sessions.SESSIONS_GRAPH}> {{ {subject} ?p ?o }}"
+                                f" VALUES ?p {{ <{vocab.DCTERMS}creator> <{vocab.PROV}wasAttributedTo> }} }}")
+        assert sorted(str(r["o"]) for r in people) == [vocab.user_iri("ines1")] * 2
+        assert sessions.get_session(p, kept.id) == kept
     finally:
         p.close()

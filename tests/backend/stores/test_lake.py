@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import hashlib
 import io
+import time
 import tracemalloc
 from collections.abc import Iterator
 from pathlib import Path
@@ -150,6 +151,20 @@ def test_list_gives_objects_under_a_prefix_in_key_order(lake: Lake) -> None:
     assert list(lake.list("nothing/")) == []
     (info,) = lake.list("images/")
     assert info == ObjectInfo("images/1.jpg", len(b"images/1.jpg"), "application/octet-stream", sha256(b"images/1.jpg"))
+
+
+def test_stat_and_list_say_when_an_object_was_written(lake: Lake) -> None:
+    from datetime import UTC, datetime, timedelta
+
+    before = datetime.now(UTC).replace(microsecond=0) - timedelta(seconds=1)  # S3 dates have whole seconds
+    lake.put_bytes("sessions/a.jsonl", b"{}")
+    after = datetime.now(UTC) + timedelta(seconds=1)
+    (listed,) = lake.list("sessions/")
+    for info in (lake.stat("sessions/a.jsonl"), listed):
+        assert info.modified is not None and before <= info.modified <= after, info.modified
+    time.sleep(1.1)
+    lake.put_bytes("sessions/a.jsonl", b"{ }")
+    assert lake.stat("sessions/a.jsonl").modified > listed.modified
 
 
 def test_delete_removes_one_object_and_ignores_an_absent_one(lake: Lake) -> None:

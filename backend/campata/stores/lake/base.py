@@ -12,7 +12,8 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from datetime import datetime
 from pathlib import Path
 from typing import BinaryIO
 
@@ -37,6 +38,9 @@ class ObjectInfo:
     content_type: str
     sha256: str | None = None
     """Hex SHA-256 of the content when the writer computed it (``put`` always does)."""
+    modified: datetime | None = field(default=None, compare=False)
+    """When the object was last written (UTC), as :meth:`Lake.stat` and :meth:`Lake.list` read it
+    from the store; None from ``put``. Not part of equality: it says when, not what."""
 
 
 class Lake(ABC):

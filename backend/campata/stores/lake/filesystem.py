@@ -19,6 +19,7 @@ import json
 import os
 import tempfile
 from collections.abc import Iterator
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import BinaryIO
 
@@ -159,9 +160,11 @@ class FilesystemLake(Lake):
         record: dict = {}
         with contextlib.suppress(OSError, ValueError):
             record = json.loads(self._meta_path(key).read_text(encoding="utf-8"))
+        modified = datetime.fromtimestamp(st.st_mtime, UTC)
         if record.get("inode") == st.st_ino and record.get("size") == st.st_size:
-            return ObjectInfo(key=key, size=st.st_size, content_type=record["content_type"], sha256=record["sha256"])
-        return ObjectInfo(key=key, size=st.st_size, content_type=DEFAULT_CONTENT_TYPE, sha256=None)
+            return ObjectInfo(key=key, size=st.st_size, content_type=record["content_type"], sha256=record["sha256"],
+                              modified=modified)
+        return ObjectInfo(key=key, size=st.st_size, content_type=DEFAULT_CONTENT_TYPE, sha256=None, modified=modified)
 
     def list(self, prefix: str = "") -> Iterator[ObjectInfo]:
         validate_prefix(prefix)

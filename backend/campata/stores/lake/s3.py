@@ -239,6 +239,7 @@ class S3Lake(Lake):
             size=int(obj.size or 0),
             content_type=obj.content_type or "application/octet-stream",
             sha256=_metadata_value(obj.metadata, SHA256_METADATA),
+            modified=obj.last_modified,
         )
 
     def list(self, prefix: str = "") -> Iterator[ObjectInfo]:
@@ -263,6 +264,7 @@ class S3Lake(Lake):
                         size=int(obj.size or 0),
                         content_type=content_type,
                         sha256=_metadata_value(obj.metadata, SHA256_METADATA),
+                        modified=obj.last_modified,
                     )
                 )
             else:
