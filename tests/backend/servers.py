@@ -94,10 +94,12 @@ def oxigraph_server(tmp_dir: Path) -> Iterator[OxigraphEndpoint]:
 
 
 @contextlib.contextmanager
-def minio_server(tmp_dir: Path) -> Iterator[MinioEndpoint]:
-    """A MinIO server storing under ``tmp_dir`` with fresh random root credentials, on free ports."""
+def minio_server(tmp_dir: Path, data_dir: Path | None = None) -> Iterator[MinioEndpoint]:
+    """A MinIO server storing under ``tmp_dir`` (its objects in ``data_dir`` when given, e.g. a
+    small disk of their own) with fresh random root credentials, on free ports."""
     binary = minio_binary()
     tmp_dir = Path(tmp_dir)
+    objects_dir = Path(data_dir) if data_dir is not None else tmp_dir / "minio-data"
     access_key = "campata-" + secrets.token_hex(6)
     secret_key = secrets.token_urlsafe(24)
     env = {
@@ -110,7 +112,7 @@ def minio_server(tmp_dir: Path) -> Iterator[MinioEndpoint]:
 
     def command(port: int) -> list[str]:
         return [
-            str(binary), "server", str(tmp_dir / "minio-data"),
+            str(binary), "server", str(objects_dir),
             "--address", f"127.0.0.1:{port}",
             "--console-address", f"127.0.0.1:{free_port()}",
             "--quiet",
