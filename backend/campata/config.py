@@ -95,6 +95,14 @@ class Settings(BaseSettings):
 
     sparql_timeout_s: float = 30.0
     sparql_result_limit: int = 100_000
+    sparql_workers: int = 4
+    """``/sparql`` queries answered at once, each in a worker process that is killed when the query
+    overruns its time or memory limit (more wait for a free worker within their time limit)."""
+    sparql_memory_limit_mb: int = 512
+    """Memory one ``/sparql`` query may take beyond what its worker holds before it."""
+    sparql_queries_per_user: int = 2
+    """``/sparql`` queries one user may have running at once (429 past it); at most
+    ``sparql_workers - 1``, so one user never holds every worker."""
 
     @property
     def graph_dir(self) -> Path:

@@ -16,10 +16,13 @@ Implements the query operation of the SPARQL 1.1 Protocol (W3C Recommendation, 2
   only types of the other kind of answer (results for a CONSTRUCT) gets the form's default; one that
   names no SPARQL type at all, with no usable hint, gets 406. ``default-graph-uri=urn:x-rdflib:default``
   alone (rdflib's Dataset names the default graph so) asks for the endpoint's own default graph;
-- the query runs through :meth:`GraphStore.query` with the time limit ``settings.sparql_timeout_s``
-  (a client may ask for less with ``timeout``) and at most ``settings.sparql_result_limit``
-  solutions or triples. Every answer says ``Campata-Result-Limit: N`` and
-  ``Campata-Results-Truncated: true|false``;
+- the query runs in a query worker process (:mod:`campata.stores.graph.query_workers`) with the
+  time limit ``settings.sparql_timeout_s`` (a client may ask for less with ``timeout``), the memory
+  limit ``settings.sparql_memory_limit_mb`` and at most ``settings.sparql_result_limit`` solutions
+  or triples; a query past either limit is stopped with its worker (503). Every answer says
+  ``Campata-Result-Limit: N`` and ``Campata-Results-Truncated: true|false``;
+- one user has at most ``settings.sparql_queries_per_user`` queries running at once (and never every
+  worker): one more gets 429 with ``Retry-After``, the seconds until the first of them must end;
 - ``GET /sparql`` without a query returns the SPARQL 1.1 Service Description (§2) in Turtle; a
   browser opening the address (``Accept`` preferring ``text/html``, no ``query`` parameter) gets
   the SPARQL console page of the client build instead (YASGUI, which sends the user's token
@@ -36,7 +39,12 @@ limit (503). Every request needs a viewer token.
 
 from __future__ import annotations
 
+import contextlib
+import math
 import re
+import threading
+import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Annotated
 from urllib.parse import parse_qsl
@@ -63,6 +71,12 @@ from campata.stores.graph.base import (
     SparqlTimeoutError,
     SparqlUpdateNotAllowedError,
     query_form,
+)
+from campata.stores.graph.query_workers import (
+    QueryCall,
+    QueryMemoryError,
+    QueryWorkersBusyError,
+    shared_query_workers,
 )
 
 router = APIRouter(prefix="", tags=["sparql"])
@@ -518,12 +532,63 @@ def _convert_graph(ntriples: bytes, media_type: str) -> bytes:
     return pyoxigraph.serialize(triples, format=target)
 
 
-def _run(graph: GraphStore, text: str, result_format: ResultFormat | str, timeout_s: float, limit: int,
+class RunningQueries:
+    """The ``/sparql`` queries running now, per user, with the time each must end by."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._deadlines: dict[int, list[float]] = {}
+
+    @contextlib.contextmanager
+    def slot(self, user: User, per_user: int, timeout_s: float) -> Iterator[None]:
+        """Count a query of ``user`` while the context lasts; 429 when ``per_user`` already run."""
+        now = time.monotonic()
+        with self._lock:
+            running = self._deadlines.setdefault(user.id, [])
+            if len(running) >= per_user:
+                retry_s = max(1, math.ceil(min(running) - now))
+                raise HTTPException(
+                    status.HTTP_429_TOO_MANY_REQUESTS,
+                    detail=f"you have {len(running)} queries running, the most one user may run at once; "
+                    "wait for one to end",
+                    headers={"Retry-After": str(retry_s)},
+                )
+            deadline = now + timeout_s
+            running.append(deadline)
+        try:
+            yield
+        finally:
+            with self._lock:
+                running.remove(deadline)
+                if not running:
+                    self._deadlines.pop(user.id, None)
+
+
+def _running_queries(request: Request) -> RunningQueries:
+    state = request.app.state
+    if not hasattr(state, "sparql_running_queries"):
+        state.sparql_running_queries = RunningQueries()
+    return state.sparql_running_queries
+
+
+def queries_per_user(settings: Settings) -> int:
+    """How many queries one user may run at once: the setting, but never every worker.
+
+    >>> queries_per_user(Settings(_env_file=None, sparql_workers=4, sparql_queries_per_user=8))
+    3
+    """
+    return max(1, min(settings.sparql_queries_per_user, settings.sparql_workers - 1))
+
+
+def _run(graph: GraphStore, text: str, result_format: ResultFormat | str, timeout_s: float, settings: Settings,
          dataset: Dataset | None = None):
-    if isinstance(result_format, ResultFormat):
-        return graph.query(text, result_format, timeout_s=timeout_s, limit=limit, dataset=dataset), result_format.value
-    result = graph.query(text, ResultFormat.NTRIPLES, timeout_s=timeout_s, limit=limit, dataset=dataset)
-    return result, result_format
+    """Run the query in a query worker over what the store holds now."""
+    store_format = result_format if isinstance(result_format, ResultFormat) else ResultFormat.NTRIPLES
+    call = QueryCall(text, store_format, limit=settings.sparql_result_limit, dataset=dataset)
+    workers = shared_query_workers(settings.sparql_workers)
+    with graph.worker_reader() as reader:
+        result = workers.run(reader, call, timeout_s=timeout_s, memory_limit_mb=settings.sparql_memory_limit_mb)
+    return result, result_format.value if isinstance(result_format, ResultFormat) else result_format
 
 
 _OPENAPI_PARAMETERS = [
@@ -557,7 +622,8 @@ _OPENAPI_RESPONSES = {
     413: {"description": "Query body too large"},
     414: {"description": "GET URL too long"},
     415: {"description": "Unsupported request body (SPARQL Update included)"},
-    503: {"description": "Query time limit reached, or graph store unavailable"},
+    429: {"description": "The caller already runs as many queries as one user may (Retry-After says when to retry)"},
+    503: {"description": "Query time or memory limit reached, every query worker busy, or graph store unavailable"},
 }
 _SUMMARY = "SPARQL 1.1 query endpoint (read-only)"
 
@@ -614,13 +680,25 @@ async def read_sparql(request: Request, user: SparqlReader, graph: GraphDep, set
     # service choose the base); a BASE of the query's own comes after it and wins.
     base = f"BASE <{request.url.replace(query='')}> "
     try:
-        result, media_type = await run_in_threadpool(_run, graph, base + text, result_format, timeout_s, limit, dataset)
+        with _running_queries(request).slot(user, queries_per_user(settings), timeout_s):
+            result, media_type = await run_in_threadpool(_run, graph, base + text, result_format, timeout_s, settings,
+                                                         dataset)
         body = result.body
         if not isinstance(result_format, ResultFormat):
             body = await run_in_threadpool(_convert_graph, body, media_type)
         media_type = answer_media_type(result_format, accept)
     except SparqlSyntaxError as error:
         raise _bad_request(describe_syntax_error(text, _without_prefix(str(error), len(base)))) from None
+    except QueryWorkersBusyError:
+        raise HTTPException(
+            status.HTTP_503_SERVICE_UNAVAILABLE,
+            detail=f"every query worker stayed busy for the query's time limit of {timeout_s:g} s; try again shortly",
+            headers={"Retry-After": "5"},
+        ) from None
+    except QueryMemoryError as error:
+        raise HTTPException(
+            status.HTTP_503_SERVICE_UNAVAILABLE, detail=f"{error}: narrow it or add a LIMIT"
+        ) from None
     except SparqlTimeoutError:
         raise HTTPException(
             status.HTTP_503_SERVICE_UNAVAILABLE,

@@ -10,12 +10,16 @@ named graph (one per model, one per scene, see DESIGN.md).
 
 from __future__ import annotations
 
+import contextlib
 import re
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
-from typing import BinaryIO
+from typing import TYPE_CHECKING, BinaryIO
+
+if TYPE_CHECKING:
+    from .query_workers import WorkerReader
 
 
 class GraphStoreError(Exception):
@@ -184,6 +188,11 @@ class GraphStore(ABC):
     @abstractmethod
     def triple_count(self, graph_iri: str | None = None) -> int:
         """Triples in one named graph, or in the whole store when ``graph_iri`` is None."""
+
+    @abstractmethod
+    def worker_reader(self) -> contextlib.AbstractContextManager[WorkerReader]:
+        """What a query worker process opens to read this store as it is now (see
+        :mod:`.query_workers`), valid until the context ends."""
 
     def ping(self) -> None:
         """Raise GraphStoreError when the store cannot answer a query."""

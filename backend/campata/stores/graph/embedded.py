@@ -28,6 +28,16 @@ Guarantees
   first solution (ORDER BY, GROUP BY, aggregates over a huge join) cannot be interrupted: it runs to
   the end of that step in its worker thread, then stops. At most ``max_query_threads`` such workers
   run at once; past that, new timed queries wait for a free worker within their own time limit.
+  Queries from clients (``/sparql``) therefore run in query worker processes instead, which are
+  killed at the deadline (:mod:`.query_workers`).
+* **Snapshots for query workers.** A worker process cannot open the store itself (one process per
+  store; a read-only opening beside a writer is undefined behaviour in pyoxigraph). It reads a
+  snapshot: a RocksDB checkpoint (pyoxigraph ``backup``: hard links to the immutable table files,
+  cheap on the same file system) under ``<store>.snapshots/``, opened read-only; for a store in
+  memory, an N-Quads dump loaded by the worker. A snapshot is taken for the first worker query after
+  a write and shared by the queries that follow until the next write (every write moves the store's
+  *generation* on), so a query always sees every write that finished before it started. A graph
+  being replaced while a snapshot is taken stays absent from the queries that read it.
 """
 
 from __future__ import annotations
@@ -35,11 +45,13 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import shutil
 import tempfile
 import threading
 import time
 import uuid
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO, TypeVar
 
@@ -72,14 +84,21 @@ _RDF_FORMATS = {RdfFormat.NTRIPLES: ox.RdfFormat.N_TRIPLES, RdfFormat.TURTLE: ox
 
 
 class EmbeddedGraphStore(GraphStore):
-    """pyoxigraph store at ``path`` (created if missing), or in memory when ``path`` is None."""
+    """pyoxigraph store at ``path`` (created if missing), or in memory when ``path`` is None.
 
-    def __init__(self, path: Path | None, *, max_query_threads: int = 4) -> None:
+    ``read_only`` opens an existing store that nothing writes any more (a query worker's snapshot)."""
+
+    def __init__(self, path: Path | None, *, max_query_threads: int = 4, read_only: bool = False) -> None:
         self._path = Path(path) if path is not None else None
         try:
-            if self._path is not None:
-                self._path.parent.mkdir(parents=True, exist_ok=True)  # RocksDB creates only the last level
-            self._store: ox.Store | None = ox.Store(str(self._path)) if self._path else ox.Store()
+            if read_only:
+                if self._path is None:
+                    raise ValueError("only a store on disk can be opened read-only")
+                self._store: ox.Store | None = ox.Store.read_only(str(self._path))
+            else:
+                if self._path is not None:
+                    self._path.parent.mkdir(parents=True, exist_ok=True)  # RocksDB creates only the last level
+                self._store = ox.Store(str(self._path)) if self._path else ox.Store()
         except OSError as error:
             if "lock" in str(error).lower():
                 raise GraphStoreLockedError(
@@ -91,8 +110,18 @@ class EmbeddedGraphStore(GraphStore):
         self._write_lock = threading.RLock()
         self._hidden: frozenset[str] = frozenset()
         self._query_slots = threading.BoundedSemaphore(max_query_threads)
+        self._generation = 0
+        """Moves on after every write: a snapshot of an older generation is out of date."""
+        self._snapshots: _Snapshots | None = None
+        self._snapshots_lock = threading.Lock()
+        if read_only:
+            self._journal_dir = None
+            return
         self._journal_dir = self._path.with_name(self._path.name + ".journal") if self._path else None
         self._recover()
+        if self._path is not None:
+            # Snapshots of an earlier process are no one's: the store is open here only.
+            shutil.rmtree(self._path.with_name(self._path.name + ".snapshots"), ignore_errors=True)
 
     # ---- reads ----------------------------------------------------------------------------------
 
@@ -219,6 +248,36 @@ class EmbeddedGraphStore(GraphStore):
             raise outcome["error"]  # type: ignore[misc]
         return outcome["value"]  # type: ignore[return-value]
 
+    # ---- query workers --------------------------------------------------------------------------
+
+    @contextlib.contextmanager
+    def worker_reader(self) -> Iterator[EmbeddedSnapshot]:
+        """A snapshot of the store as it is now for query workers (see the module doc), kept until
+        the context ends."""
+        store = self._open_store()
+        with self._snapshots_lock:
+            if self._snapshots is None:
+                root = (self._path.with_name(self._path.name + ".snapshots") if self._path is not None
+                        else Path(tempfile.mkdtemp(prefix="campata-graph-snapshots-")))
+                self._snapshots = _Snapshots(root, lambda target: self._take_snapshot(store, target),
+                                             lambda: (self._generation, self._hidden))
+            snapshots = self._snapshots
+        with snapshots.reading() as (path, torn):
+            yield EmbeddedSnapshot(str(path), in_memory=self._path is None, hidden=torn | self._hidden)
+
+    def _take_snapshot(self, store: ox.Store, target: Path) -> Path:
+        """Write a snapshot into the new directory ``target``; the path a worker opens."""
+        try:
+            if self._path is not None:
+                store.backup(str(target))
+                return target
+            target.mkdir(parents=True)
+            dump = target / "dataset.nq"
+            store.dump(str(dump), ox.RdfFormat.N_QUADS)
+            return dump
+        except OSError as error:
+            raise GraphStoreError(f"cannot snapshot the graph store for a query worker: {error}") from error
+
     # ---- writes ---------------------------------------------------------------------------------
 
     def update(self, update: str) -> None:
@@ -230,6 +289,8 @@ class EmbeddedGraphStore(GraphStore):
                 raise SparqlSyntaxError(str(error)) from None
             except OSError as error:
                 raise GraphStoreError(f"the graph store failed: {error}") from error
+            finally:
+                self._generation += 1
 
     def replace_graph(self, graph_iri: str, data: Path | BinaryIO, rdf_format: RdfFormat) -> None:
         graph = _named_node(graph_iri)
@@ -251,7 +312,10 @@ class EmbeddedGraphStore(GraphStore):
     def drop_graph(self, graph_iri: str) -> None:
         graph = _named_node(graph_iri)
         with self._write_lock:
-            self._call(lambda store: store.remove_graph(graph))
+            try:
+                self._call(lambda store: store.remove_graph(graph))
+            finally:
+                self._generation += 1
 
     # ---- replace machinery ----------------------------------------------------------------------
 
@@ -261,6 +325,7 @@ class EmbeddedGraphStore(GraphStore):
         try:
             yield
         finally:
+            self._generation += 1  # before the graph shows again: a snapshot from now on has it whole
             self._hidden = self._hidden - {graph_iri}
 
     @contextlib.contextmanager
@@ -334,9 +399,99 @@ class EmbeddedGraphStore(GraphStore):
     def close(self) -> None:
         """Flush and release the store (and its directory lock once no query thread still holds it)."""
         store, self._store = self._store, None
-        if store is not None and self._path is not None:
+        if self._snapshots is not None:
+            self._snapshots.remove_all()
+        if store is not None and self._path is not None and self._journal_dir is not None:
             with contextlib.suppress(OSError):
                 store.flush()
+
+
+@dataclass(frozen=True)
+class EmbeddedSnapshot:
+    """A snapshot of an embedded store as a query worker opens it (a ``WorkerReader``): a
+    checkpoint directory opened read-only, or an N-Quads dump loaded into memory (``in_memory``);
+    ``hidden`` are the graphs its queries leave out."""
+
+    path: str
+    in_memory: bool
+    hidden: frozenset[str]
+
+    @property
+    def key(self) -> tuple[object, ...]:
+        return ("embedded", self.path)
+
+    def open(self) -> EmbeddedGraphStore:
+        if not self.in_memory:
+            return EmbeddedGraphStore(Path(self.path), read_only=True)
+        store = EmbeddedGraphStore(None)
+        store._open_store().bulk_load(path=self.path, format=ox.RdfFormat.N_QUADS)
+        return store
+
+    def prepare(self, store: GraphStore) -> None:
+        assert isinstance(store, EmbeddedGraphStore)
+        store._hidden = self.hidden
+
+
+class _Snapshots:
+    """The snapshots of one store under ``root``: the current one, of the store's latest
+    generation, and older ones still read by running queries, each removed once superseded and
+    unread. ``take(target)`` writes one; ``state()`` reads the store's (generation, hidden graphs)."""
+
+    def __init__(self, root: Path, take: Callable[[Path], Path],
+                 state: Callable[[], tuple[int, frozenset[str]]]) -> None:
+        self._root = root
+        self._take = take
+        self._state = state
+        self._lock = threading.Lock()
+        self._current: tuple[int, Path, frozenset[str]] | None = None
+        """(generation, path, graphs that may be half-written in it)."""
+        self._readers: dict[Path, int] = {}
+
+    @contextlib.contextmanager
+    def reading(self) -> Iterator[tuple[Path, frozenset[str]]]:
+        """The current snapshot (taken now when the store's generation has moved on) and the graphs
+        that may be half-written in it."""
+        with self._lock:
+            generation, _ = self._state()
+            if self._current is None or self._current[0] != generation:
+                self._replace_current()
+            _, path, torn = self._current  # type: ignore[misc]
+            self._readers[path] += 1
+        try:
+            yield path, torn
+        finally:
+            with self._lock:
+                self._readers[path] -= 1
+                self._remove_if_unread(path)
+
+    def _replace_current(self) -> None:
+        """Take a snapshot during which no write finished (a replace that both started and finished
+        while it was taken could be half in it unseen); the graphs hidden before or after the taking
+        are those a replace was writing meanwhile."""
+        self._root.mkdir(parents=True, exist_ok=True)
+        while True:
+            generation, hidden_before = self._state()
+            target = self._root / f"{generation}-{uuid.uuid4().hex[:12]}"
+            path = self._take(target)
+            generation_after, hidden_after = self._state()
+            if generation_after == generation:
+                break
+            shutil.rmtree(target, ignore_errors=True)
+        old, self._current = self._current, (generation, path, hidden_before | hidden_after)
+        self._readers[path] = 0
+        if old is not None:
+            self._remove_if_unread(old[1])
+
+    def _remove_if_unread(self, path: Path) -> None:
+        if self._readers.get(path, 0) == 0 and (self._current is None or self._current[1] != path):
+            self._readers.pop(path, None)
+            shutil.rmtree(path if path.parent == self._root else path.parent, ignore_errors=True)
+
+    def remove_all(self) -> None:
+        with self._lock:
+            self._current = None
+            self._readers.clear()
+            shutil.rmtree(self._root, ignore_errors=True)
 
 
 def _named_node(iri: str) -> ox.NamedNode:

@@ -21,6 +21,11 @@ connection failures and 5xx are :class:`GraphStoreError`; a query past its time 
 deadline, checked between solutions and on every network read); stopping the evaluation on the server is
 the server's business (``oxigraph serve --timeout-s``). A graph replace is all-or-nothing when the
 server's PUT is (Oxigraph applies it in one transaction).
+
+Queries from clients (``/sparql``) are sent by a query worker process (:mod:`.query_workers`, reading
+:class:`RemoteEndpoints`): at the deadline the worker is killed, which closes the connection (the
+request is cancelled whatever the server does), and what the worker reads of the answer counts
+against its memory limit.
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ import contextlib
 import os
 import time
 from collections.abc import Iterator
+from dataclasses import dataclass
 from urllib.parse import urlencode
 from pathlib import Path
 from typing import BinaryIO
@@ -240,6 +246,11 @@ class RemoteGraphStore(GraphStore):
     def close(self) -> None:
         self._client.close()
 
+    @contextlib.contextmanager
+    def worker_reader(self) -> Iterator[RemoteEndpoints]:
+        """The endpoints, for a query worker to send queries to itself."""
+        yield RemoteEndpoints(self.query_url, self.update_url, self.store_url, self.timeout_s, self._connect_timeout_s)
+
     # ---- plumbing -------------------------------------------------------------------------------
 
     def _send(
@@ -275,6 +286,28 @@ class RemoteGraphStore(GraphStore):
         if response.status_code in (408, 504) or "timeout" in message.lower() or "cancelled" in message.lower():
             raise SparqlTimeoutError(f"{action}: the endpoint gave up ({response.status_code}): {message}")
         raise GraphStoreError(f"{action} failed at {response.request.url} ({response.status_code}): {message}")
+
+
+@dataclass(frozen=True)
+class RemoteEndpoints:
+    """The SPARQL endpoints of a remote store, as a query worker opens them (a ``WorkerReader``)."""
+
+    query_url: str
+    update_url: str
+    store_url: str
+    timeout_s: float
+    connect_timeout_s: float
+
+    @property
+    def key(self) -> tuple[object, ...]:
+        return ("remote", self.query_url, self.update_url, self.store_url, self.timeout_s, self.connect_timeout_s)
+
+    def open(self) -> RemoteGraphStore:
+        return RemoteGraphStore(self.query_url, self.update_url, self.store_url, self.timeout_s,
+                                connect_timeout_s=self.connect_timeout_s)
+
+    def prepare(self, store: GraphStore) -> None:
+        del store  # nothing per request
 
 
 class _DeadlineReader:
