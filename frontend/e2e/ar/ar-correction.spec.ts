@@ -15,9 +15,7 @@ let platform: RunningPlatform;
 let viewerToken: string;
 test.beforeAll(async () => {
   platform = await startPlatform();
-  await platform.campata(['users', 'add', 'viewer', '--role', 'viewer']);
-  const issued = (await platform.campata(['tokens', 'create', 'viewer'])).trim().split('\n');
-  viewerToken = issued[issued.length - 1]!.trim();
+  viewerToken = await platform.addUser('viewer', 'viewer');
 });
 test.afterAll(async () => {
   await platform?.stop();

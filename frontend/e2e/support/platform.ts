@@ -27,6 +27,8 @@ export interface RunningPlatform {
   dataDir: string;
   /** Runs a `campata` command against this platform's data directory (the server must allow it). */
   campata(args: string[]): Promise<string>;
+  /** Adds a person with this role and gives back a token of theirs. */
+  addUser(name: string, role: 'viewer' | 'inspector' | 'manager' | 'admin'): Promise<string>;
   /** Stops the server and serves the same data directory again, with these settings added. */
   restart(settings?: Record<string, string>): Promise<void>;
   stop(): Promise<void>;
@@ -53,6 +55,10 @@ export async function startPlatform(port = Number(process.env.CAMPATA_E2E_PLATFO
   };
   return {
     url, token, managerToken, dataDir, campata,
+    async addUser(name, role) {
+      await campata(['users', 'add', name, '--role', role]);
+      return tokenOf(name);
+    },
     async restart(settings = {}) {
       await halt();
       server = await serve(url, port, { ...env, ...settings });

@@ -3,8 +3,8 @@
  * localStorage `campata.token`, `PlatformError` with the platform's own message): scenes, models,
  * IFC upload with upload progress (XMLHttpRequest: fetch reports no upload progress), the parse
  * job followed as server-sent events (read from fetch so the token goes with it; polling when the
- * stream breaks), photos of a scene, of an element and of the inbox, moving a photo, and the
- * georeference of a model.
+ * stream breaks), photos of a scene, of an element and of the inbox, moving a photo, the
+ * georeference of a model, and the field sessions recorded at a scene.
  */
 
 import { errorDetail, PlatformClient, PlatformError, type ElementDetails, type ModelPublic as BaseModel } from '../api/platform.ts';
@@ -104,6 +104,30 @@ export interface ImagePublic {
 }
 
 export interface Page<T> { data: T[]; count: number }
+
+/** A recorded field session (`GET /api/sessions`): who uploaded it, and its log's meta line in brief. */
+export interface SessionPublic {
+  /** The SHA-256 of the log's bytes. */
+  id: string;
+  author: string;
+  uploaded_at: string;
+  size_bytes: number;
+  duration_s: number;
+  /** Records by type (xr, fix, ble, capture, reset). */
+  records: Record<string, number>;
+  source: string;
+  /** When the recording started (the meta line's `created`, ISO 8601). */
+  created: string | null;
+  /** Free-form, as the page wrote it: transport, name. */
+  receiver: Record<string, unknown> | null;
+  /** Free-form: userAgent, viewport. */
+  device: Record<string, unknown> | null;
+  start_latitude_deg: number | null;
+  start_longitude_deg: number | null;
+  scene_id: string | null;
+  /** The log, byte for byte (needs the token). */
+  url: string;
+}
 
 export interface ImageQuery {
   scene_id?: string;
@@ -217,8 +241,16 @@ export class BrowserApi {
     });
   }
 
-  /** A photo file as an object URL (the files need the token, so an `<img src>` cannot fetch them itself). */
-  async imageBlobUrl(url: string, signal?: AbortSignal): Promise<string> {
+  /** Field sessions recorded at this scene (the AR page's logs), newest upload first. */
+  async sessions(sceneId: string): Promise<SessionPublic[]> {
+    return (await this.client.json<Page<SessionPublic>>(`/api/sessions?scene_id=${encodeURIComponent(sceneId)}`)).data;
+  }
+
+  /**
+   * A platform file (a photo, a session log) as an object URL: the files need the token, so an
+   * `<img src>` or a download link cannot fetch them itself.
+   */
+  async fileBlobUrl(url: string, signal?: AbortSignal): Promise<string> {
     let response: Response;
     try {
       // Platform URLs need the token; a lake's presigned URL carries its own signature.

@@ -21,7 +21,7 @@ export class PhotoFiles {
     if (!found) {
       const rec = this.photo(id);
       if (!rec) return Promise.reject(new Error(`unknown photo ${id}`));
-      found = this.api.imageBlobUrl(rec.urls[kind], signal);
+      found = this.api.fileBlobUrl(rec.urls[kind], signal);
       found.catch(() => this.urls.delete(key));
       this.urls.set(key, found);
     }

@@ -22,6 +22,7 @@ import { sceneUrl, type SceneLink } from './links.ts';
 import { PhotoFiles } from './photo-files.ts';
 import type { FrustumPhoto } from './photo-frustums.ts';
 import { PhotoPanel } from './photo-panel.ts';
+import { SessionList } from './session-list.ts';
 import { cameraToScene, modelToScene, sceneOrigin, HAND_HELD_HEIGHT_M } from './scene-frame.ts';
 import { SceneView, type ViewPick } from './scene-view.ts';
 import { colourAt, inRange, parseDate, Timeline, type TimeRange } from './timeline.ts';
@@ -38,6 +39,8 @@ export interface SceneBrowserDom {
   photoCount: HTMLElement;
   timeline: HTMLElement;
   inbox: HTMLElement;
+  /** The field sessions recorded at the scene. */
+  sessions: HTMLElement;
   elementPanel: HTMLElement;
   photoPanel: HTMLElement;
   controls: {
@@ -87,6 +90,7 @@ export class SceneBrowser {
   private readonly timeline: Timeline;
   private readonly elementPanel: ElementPanel;
   private readonly photoPanel: PhotoPanel;
+  private sessions: SessionList | null = null;
   private scene: ScenePublic | null = null;
   private models: ModelPublic[] = [];
   private readonly photos = new Map<string, PlacedPhoto>();
@@ -178,6 +182,7 @@ export class SceneBrowser {
       this.origin ??= this.photoOrigin(photos);
       this.setPhotos(photos);
       this.mountInbox();
+      this.mountSessions();
       const range = { from_ms: parseDate(this.link.from), to_ms: parseDate(this.link.to, true) };
       if (range.from_ms !== null || range.to_ms !== null) this.timeline.setRange(range);
       performance.mark('campata:photos-placed');
@@ -371,6 +376,13 @@ export class SceneBrowser {
     this.dom.inbox.replaceChildren(inbox.element);
   }
 
+  private mountSessions(): void {
+    this.sessions?.dispose();
+    this.sessions = new SessionList(this.api, this.scene!.id);
+    this.dom.sessions.replaceChildren(this.sessions.element);
+    void this.sessions.load();
+  }
+
   // ---- selection ------------------------------------------------------------------------------
 
   private picked(p: ViewPick): void {
@@ -507,5 +519,6 @@ export class SceneBrowser {
     this.view.dispose();
     this.loader.dispose();
     this.files.dispose();
+    this.sessions?.dispose();
   }
 }

@@ -13,3 +13,19 @@ describe('capture times', () => {
     expect(say.dateTime(null)).toBe('–');
   });
 });
+
+describe('session lengths', () => {
+  it('rounds to whole seconds and changes unit at the minute and the hour', () => {
+    expect(say.sessionBy('ana', 59.4)).toBe('ana · 59 s');
+    expect(say.sessionBy('ana', 59.6)).toBe('ana · 1 min 00 s');
+    expect(say.sessionBy('ana', 725)).toBe('ana · 12 min 05 s');
+    expect(say.sessionBy('ana', 3599.6)).toBe('ana · 1 h 00 min');
+    expect(say.sessionBy('ana', 3600 + 125)).toBe('ana · 1 h 02 min');
+  });
+
+  it('names the receiver by what the page recorded of it', () => {
+    expect(say.sessionReceiver({ transport: 'nus', name: 'Reach RX', state: 'connected' })).toBe('Receiver: Reach RX · NUS');
+    expect(say.sessionReceiver({ transport: null, state: 'idle' })).toBe('Receiver: none connected');
+    expect(say.sessionReceiver(null)).toBe('Receiver: none connected');
+  });
+});

@@ -74,6 +74,8 @@ export const BROWSER_TEXT = {
   'view.inbox': 'Inbox of unregistered photos',
   'view.inbox.open': 'Open the inbox',
   'view.inbox.move': 'Move into this scene',
+  'view.sessions': 'Field sessions',
+  'view.sessions.noDevice': 'Device not recorded',
   'view.photo.view': 'View from photo',
   'view.photo.exit': 'Back to the 3D view',
   'view.photo.full': 'Full image',
@@ -186,6 +188,17 @@ export const say = {
   photoNone: 'No photo of this element yet.',
   inboxMoved: (name: string) => `${name} moved into this scene.`,
   inboxEmpty: 'The inbox is empty: every photo is in a scene.',
+  sessionsNone: 'No field session recorded at this scene yet.',
+  sessionBy: (author: string, duration_s: number) => `${author} · ${duration(duration_s)}`,
+  sessionReceiver: (receiver: Record<string, unknown> | null) => {
+    const name = typeof receiver?.name === 'string' ? receiver.name : null;
+    const transport = typeof receiver?.transport === 'string' ? receiver.transport : null;
+    if (!name && !transport) return 'Receiver: none connected';
+    return `Receiver: ${[name, transport?.toUpperCase()].filter(Boolean).join(' · ')}`;
+  },
+  sessionRecords: (records: Record<string, number>) =>
+    [plural(records.capture ?? 0, 'photo', 'photos'), plural(records.fix ?? 0, 'fix', 'fixes'), plural(records.xr ?? 0, 'XR frame', 'XR frames')].join(' · '),
+  sessionDownload: (bytes: number) => `Download the log (${mb(bytes)})`,
   inspection: (iso: string, n: number) => `${dateFormat.format(new Date(iso))} (${n})`,
   elementHeading: (ifcClass: string, name: string | null) => (name ? `${name}` : ifcClass),
   elementLoading: 'Loading the element…',
@@ -193,6 +206,14 @@ export const say = {
   noScene: 'This address names no scene.',
   sparqlRows: (n: number) => plural(n, 'row', 'rows'),
 };
+
+/** A session's length: seconds under a minute, then minutes and seconds, then hours and minutes. */
+function duration(s: number): string {
+  const whole = Math.round(s);
+  if (whole < 60) return `${whole} s`;
+  if (whole < 3600) return `${Math.floor(whole / 60)} min ${String(whole % 60).padStart(2, '0')} s`;
+  return `${Math.floor(whole / 3600)} h ${String(Math.floor((whole % 3600) / 60)).padStart(2, '0')} min`;
+}
 
 function mb(bytes: number): string {
   return bytes < 1024 * 1024 ? `${Math.ceil(bytes / 1024)} kB` : `${(bytes / (1024 * 1024)).toFixed(1)} MB`;

@@ -230,7 +230,7 @@ el('#start').addEventListener('click', async () => {
   recorder?.start(newMeta('device', {
     created: new Date().toISOString(),
     device: { userAgent: navigator.userAgent, viewport: { width: window.innerWidth, height: window.innerHeight } },
-    receiver: { transport: rtk.status.transport, state: rtk.status.state },
+    receiver: { transport: rtk.status.transport, name: rtk.status.device, state: rtk.status.state },
   }));
   sessionUpload.disabled = false;
   const session = new XrSession(renderer, holograms.scene, el('#overlay'), {

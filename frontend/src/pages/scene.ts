@@ -46,6 +46,7 @@ const signIn = new SignIn(mountTopBar(el('#topbar'), 'scene'), api.client, (user
     photoCount: el('#photo-count'),
     timeline: el('#timeline'),
     inbox: el('#inbox'),
+    sessions: el('#sessions'),
     elementPanel: el('#element-panel'),
     photoPanel: el('#photo-panel'),
     controls: {
