@@ -11,7 +11,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Literal
 
-from pydantic import field_validator
+from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 DEFAULT_SECRET = "campata-local-only-secret"
@@ -78,6 +78,11 @@ class Settings(BaseSettings):
 
     secret_key: str = DEFAULT_SECRET
     """Server secret (token pepper). Must be replaced outside local mode."""
+
+    session_hours: float = Field(default=12.0, gt=0)
+    """A person signed in on the pages stays signed in this long at most (the session cookie)."""
+    session_idle_minutes: float = Field(default=120.0, gt=0)
+    """... and is signed out after this long without a request."""
 
     max_ifc_upload_bytes: int = 1024 * 1024 * 1024
     max_image_upload_bytes: int = 64 * 1024 * 1024

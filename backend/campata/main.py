@@ -18,6 +18,7 @@ from campata.config import Settings, check_secrets, get_settings
 
 SERVICE_ROUTERS: dict[str, tuple[str, ...]] = {
     "scenes": ("campata.api.routes.scenes", "campata.api.routes.models", "campata.api.routes.users",
+               "campata.api.routes.organisations", "campata.api.routes.sign_in",
                "campata.api.routes.georeference", "campata.api.routes.sessions", "campata.api.routes.client",
                "campata.api.routes.client_settings", "campata.api.routes.backup"),
     "parser": ("campata.api.routes.jobs",),

@@ -67,6 +67,15 @@ def scene_iri(scene_id: str) -> str:
     return f"urn:campata:scene:{_safe(scene_id)}"
 
 
+def organisation_iri(organisation: str) -> str:
+    """The organisation a scene belongs to (``campata:organisation`` of the scene).
+
+    >>> organisation_iri("anas")
+    'urn:campata:organisation:anas'
+    """
+    return f"urn:campata:organisation:{_safe(organisation)}"
+
+
 def model_iri(model_id: str) -> str:
     return f"urn:campata:model:{_safe(model_id)}"
 

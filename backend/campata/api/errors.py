@@ -16,6 +16,7 @@ from fastapi.responses import JSONResponse
 
 from campata.ifc.errors import GeoreferenceError, IfcError
 from campata.services import errors as svc
+from campata.services.access import OrganisationChoiceError, OrganisationRoleError
 from campata.stores.graph.base import GraphStoreError, SparqlSyntaxError, SparqlTimeoutError
 from campata.stores.lake.base import LakeError, LakeFullError, ObjectNotFoundError
 
@@ -25,6 +26,8 @@ RETRY_AFTER_S = "5"
 
 _STATUS: list[tuple[type[BaseException], int]] = [
     (svc.NotFoundError, status.HTTP_404_NOT_FOUND),
+    (OrganisationRoleError, status.HTTP_403_FORBIDDEN),
+    (OrganisationChoiceError, status.HTTP_422_UNPROCESSABLE_CONTENT),
     (svc.SceneExistsError, status.HTTP_409_CONFLICT),
     (svc.ModelBusyError, status.HTTP_409_CONFLICT),
     (svc.UploadTooLargeError, status.HTTP_413_CONTENT_TOO_LARGE),

@@ -1,50 +1,41 @@
-"""Users and API tokens in SQLite (``settings.index_path``, WAL journal), created when missing.
+"""Organisations, users, memberships, passwords, API tokens and browser sessions in SQLite
+(``settings.index_path``, WAL journal), created when missing and migrated from older installations
+(:mod:`campata.auth.schema`).
 
-Tables ``auth_users`` and ``auth_tokens`` share the platform's index database with other parts of the
-platform; every service process of a deployment opens the same file, so a token created by
-``campata tokens create`` is honoured by all of them at once, and a revocation takes effect on the
-next request.
+The tables share the platform's index database with other parts of the platform; every service
+process of a deployment opens the same file, so a token created by ``campata tokens create`` is
+honoured by all of them at once, and a revocation (of a token or of a browser session) takes effect
+on the next request.
 
-Tokens are never stored in clear: see :mod:`campata.auth.tokens` for the format and the digest.
+Neither tokens nor session cookies are stored in clear (see :mod:`campata.auth.tokens` for the
+digest), nor passwords (Argon2id, :mod:`campata.auth.passwords`).
 """
 
 from __future__ import annotations
 
+import re
+import secrets
 import sqlite3
 import threading
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
+from campata.auth import passwords
 from campata.auth.roles import Role
+from campata.auth.schema import DEFAULT_ORGANISATION, migrate
 from campata.auth.tokens import digests_match, new_token, parse_token, token_digest
 from campata.config import Settings
 
-_SCHEMA = """
-CREATE TABLE IF NOT EXISTS auth_users (
-    id INTEGER PRIMARY KEY,
-    name TEXT NOT NULL UNIQUE,
-    role TEXT NOT NULL CHECK (role IN ('viewer', 'inspector', 'manager', 'admin')),
-    created_at TEXT NOT NULL
-);
-CREATE TABLE IF NOT EXISTS auth_tokens (
-    id INTEGER PRIMARY KEY,
-    prefix TEXT NOT NULL UNIQUE,
-    digest TEXT NOT NULL,
-    user_id INTEGER NOT NULL REFERENCES auth_users(id) ON DELETE CASCADE,
-    label TEXT NOT NULL DEFAULT '',
-    created_at TEXT NOT NULL,
-    expires_at TEXT,
-    revoked_at TEXT,
-    last_used_at TEXT
-);
-CREATE INDEX IF NOT EXISTS auth_tokens_user ON auth_tokens(user_id);
-"""
-
 LAST_USED_RESOLUTION = timedelta(minutes=1)
-"""``last_used_at`` is written at most this often per token, so reads do not turn into writes."""
+"""``last_used_at`` (tokens) and ``last_seen_at`` (sessions) are written at most this often, so
+reads do not turn into writes."""
+
+MEMBER_ROLES = (Role.VIEWER, Role.INSPECTOR, Role.MANAGER)
+"""The roles a user holds in an organisation; ``admin`` is the platform's (every organisation)."""
 
 
 class AuthError(Exception):
@@ -75,6 +66,46 @@ class InvalidTokenLifetimeError(AuthError, ValueError):
     """A token lifetime that is zero or negative (maps to 422)."""
 
 
+class OrganisationExistsError(AuthError):
+    """An organisation with that id already exists (maps to 409)."""
+
+
+class OrganisationNotFoundError(AuthError):
+    """No organisation with that id (maps to 404)."""
+
+
+class InvalidOrganisationError(AuthError, ValueError):
+    """An organisation id or title that is not allowed (maps to 422)."""
+
+
+class OrganisationInUseError(AuthError):
+    """The organisation still holds scenes, or is the default one (maps to 409)."""
+
+
+class InvalidMembershipError(AuthError, ValueError):
+    """A membership role that is not viewer, inspector or manager (maps to 422)."""
+
+
+class WeakPasswordError(AuthError, ValueError):
+    """A new password that does not meet :mod:`campata.auth.passwords`' policy (maps to 422)."""
+
+
+class WrongPasswordError(AuthError):
+    """The current password given to change it is wrong (maps to 403)."""
+
+
+class SignInRefusedError(AuthError):
+    """A sign-in with a wrong name or password (maps to 401), never saying which was wrong."""
+
+
+class SignInLimitedError(AuthError):
+    """Too many failed sign-ins for that name or from that address (maps to 429)."""
+
+    def __init__(self, retry_after_s: int) -> None:
+        super().__init__(f"too many failed sign-ins: try again in {retry_after_s} s")
+        self.retry_after_s = retry_after_s
+
+
 class InvalidTokenError(AuthError):
     """The presented token is malformed, unknown, expired or revoked (maps to 401).
 
@@ -87,17 +118,66 @@ class InvalidTokenError(AuthError):
         self.reason = reason
 
 
+class InvalidSessionError(AuthError):
+    """The session cookie is unknown, expired, idle too long or signed out (maps to 401)."""
+
+    def __init__(self, reason: str) -> None:
+        super().__init__(f"invalid session ({reason})")
+        self.reason = reason
+
+
+@dataclass(frozen=True)
+class Membership:
+    organisation: str
+    role: Role
+
+
 @dataclass(frozen=True)
 class User:
-    """An account of the platform: a name and a role. Users authenticate with API tokens."""
+    """An account of the platform: a name, the organisations it belongs to with a role in each, and
+    whether it is a platform admin. Programs authenticate with API tokens, people with a password
+    and the session cookie."""
 
     id: int
     name: str
-    role: Role
     created_at: datetime
+    platform_admin: bool = False
+    memberships: tuple[Membership, ...] = ()
+    has_password: bool = False
+
+    @property
+    def role(self) -> Role | None:
+        """``admin`` for a platform admin, else the highest role held in any organisation (None
+        when the user belongs to none)."""
+        if self.platform_admin:
+            return Role.ADMIN
+        roles = [m.role for m in self.memberships]
+        return max(roles, key=lambda role: role.rank) if roles else None
 
     def allows(self, required: Role) -> bool:
-        return self.role.allows(required)
+        """Whether the user holds ``required`` (or above) in at least one organisation."""
+        role = self.role
+        return role is not None and role.allows(required)
+
+    def role_in(self, organisation: str) -> Role | None:
+        """The user's role in ``organisation`` (``admin`` everywhere for a platform admin), or None."""
+        if self.platform_admin:
+            return Role.ADMIN
+        return next((m.role for m in self.memberships if m.organisation == organisation), None)
+
+    def organisations_with(self, required: Role) -> frozenset[str] | None:
+        """The organisations where the user holds ``required`` or above; None means every one (a
+        platform admin)."""
+        if self.platform_admin:
+            return None
+        return frozenset(m.organisation for m in self.memberships if m.role.allows(required))
+
+
+@dataclass(frozen=True)
+class Organisation:
+    id: str
+    title: str
+    created_at: datetime
 
 
 @dataclass(frozen=True)
@@ -122,6 +202,32 @@ class IssuedToken:
 
     token: str
     info: TokenInfo
+
+
+@dataclass(frozen=True)
+class BrowserSession:
+    """A signed-in browser: ``secret`` goes in the session cookie, ``csrf`` is what the page sends
+    back in the ``X-CSRF-Token`` header of its writes. Both are shown once, when signing in."""
+
+    secret: str
+    csrf: str
+    user: User
+    expires_at: datetime
+
+
+@dataclass(frozen=True)
+class SessionPolicy:
+    """How long a browser stays signed in, and how many failed sign-ins are let through."""
+
+    lifetime: timedelta = timedelta(hours=12)
+    """From sign-in to the end of the session, whatever the activity."""
+    idle: timedelta = timedelta(hours=2)
+    """Without a request for this long, the session ends."""
+    failure_window_s: float = 15 * 60.0
+    failures_per_user: int = 5
+    """Failed sign-ins for one name within the window before that name is refused for the rest of it."""
+    failures_per_client: int = 20
+    """Failed sign-ins from one address within the window (any names) before it is refused."""
 
 
 def _now() -> datetime:
@@ -162,14 +268,63 @@ def check_user_name(name: str) -> str:
     return name
 
 
-class AuthStore:
-    """Users and tokens of one platform. Thread-safe: one connection guarded by a lock."""
+_ORGANISATION_ID = re.compile(r"^[a-z0-9](?:[a-z0-9-]{0,62}[a-z0-9])?$")
 
-    def __init__(self, path: Path, pepper: str, *, clock: Callable[[], datetime] = _now) -> None:
-        """Open (and create when missing) the tables in ``path``; ``pepper`` is the server secret.
-        ``clock`` gives the current UTC time (a fixed clock in tests of expiry)."""
+
+def check_organisation_id(organisation: str) -> str:
+    """An organisation id: 1-64 lower-case letters, digits and inner hyphens (``comune-napoli``).
+
+    >>> check_organisation_id("anas")
+    'anas'
+    >>> check_organisation_id("Anas S.p.A.")
+    Traceback (most recent call last):
+    ...
+    campata.auth.store.InvalidOrganisationError: organisation id 'Anas S.p.A.' must be 1-64 lower-case letters, digits and inner hyphens
+    """
+    if not _ORGANISATION_ID.match(organisation):
+        raise InvalidOrganisationError(
+            f"organisation id {organisation!r} must be 1-64 lower-case letters, digits and inner hyphens"
+        )
+    return organisation
+
+
+def check_organisation_title(title: str) -> str:
+    from campata.names import clean_text
+
+    try:
+        title = clean_text(title, "the organisation title")
+    except ValueError as error:
+        raise InvalidOrganisationError(str(error)) from None
+    if not 1 <= len(title) <= 200:
+        raise InvalidOrganisationError("the organisation title must be 1-200 characters")
+    return title
+
+
+def _member_role(role: Role) -> Role:
+    if role not in MEMBER_ROLES:
+        raise InvalidMembershipError(
+            f"a role in an organisation is viewer, inspector or manager, not {role.value} "
+            "(platform admins are made with the admin role, for every organisation)"
+        )
+    return role
+
+
+def _log_name(name: str) -> str:
+    """A name someone typed, safe to put in a log line (quoted, escaped, at most 64 characters)."""
+    return repr(name[:64])
+
+
+class AuthStore:
+    """Organisations, users, tokens and sessions of one platform. Thread-safe: one connection
+    guarded by a lock."""
+
+    def __init__(self, path: Path, pepper: str, *, clock: Callable[[], datetime] = _now,
+                 policy: SessionPolicy | None = None) -> None:
+        """Open (and create or migrate when needed) the tables in ``path``; ``pepper`` is the server
+        secret. ``clock`` gives the current UTC time (a fixed clock in tests of expiry)."""
         path.parent.mkdir(parents=True, exist_ok=True)
         self.path = path
+        self.policy = policy or SessionPolicy()
         self._pepper = pepper
         self._clock = clock
         self._lock = threading.Lock()
@@ -179,13 +334,13 @@ class AuthStore:
         self._db.execute("PRAGMA foreign_keys=ON")
         self._db.execute("PRAGMA busy_timeout=30000")
         with self._transaction() as db:
-            for statement in _SCHEMA.split(";"):
-                if statement.strip():
-                    db.execute(statement)
+            migrate(db, _iso(self._clock()))
 
     @classmethod
     def open(cls, settings: Settings) -> AuthStore:
-        return cls(settings.index_path, settings.secret_key)
+        policy = SessionPolicy(lifetime=timedelta(hours=settings.session_hours),
+                               idle=timedelta(minutes=settings.session_idle_minutes))
+        return cls(settings.index_path, settings.secret_key, policy=policy)
 
     def close(self) -> None:
         with self._lock:
@@ -207,27 +362,111 @@ class AuthStore:
         with self._lock:
             return self._db.execute(sql, params).fetchall()
 
-    # ---- users ---------------------------------------------------------------------------------
+    # ---- organisations -------------------------------------------------------------------------
 
     @staticmethod
-    def _user(row: sqlite3.Row) -> User:
-        return User(id=row["id"], name=row["name"], role=Role(row["role"]), created_at=_parse(row["created_at"]))
+    def _organisation(row: sqlite3.Row) -> Organisation:
+        return Organisation(id=row["id"], title=row["title"], created_at=_parse(row["created_at"]))
 
-    def create_user(self, name: str, role: Role) -> User:
-        check_user_name(name)
+    def create_organisation(self, organisation: str, title: str) -> Organisation:
+        check_organisation_id(organisation)
+        title = check_organisation_title(title)
         with self._transaction() as db:
             try:
+                db.execute("INSERT INTO auth_organisations (id, title, created_at) VALUES (?, ?, ?)",
+                           (organisation, title, _iso(self._clock())))
+            except sqlite3.IntegrityError:
+                raise OrganisationExistsError(f"organisation {organisation!r} already exists") from None
+        return self.get_organisation(organisation)
+
+    def list_organisations(self) -> list[Organisation]:
+        return [self._organisation(r) for r in self._read("SELECT * FROM auth_organisations ORDER BY id")]
+
+    def get_organisation(self, organisation: str) -> Organisation:
+        rows = self._read("SELECT * FROM auth_organisations WHERE id = ?", (organisation,))
+        if not rows:
+            raise OrganisationNotFoundError(f"no organisation {organisation!r}")
+        return self._organisation(rows[0])
+
+    def rename_organisation(self, organisation: str, title: str) -> Organisation:
+        title = check_organisation_title(title)
+        with self._transaction() as db:
+            if db.execute("UPDATE auth_organisations SET title = ? WHERE id = ?", (title, organisation)).rowcount == 0:
+                raise OrganisationNotFoundError(f"no organisation {organisation!r}")
+        return self.get_organisation(organisation)
+
+    def delete_organisation(self, organisation: str, *, scene_count: int) -> None:
+        """Remove an organisation and its memberships; refused for the default one and for one that
+        still holds scenes (``scene_count``, from the index: delete or move them first)."""
+        self.get_organisation(organisation)
+        if organisation == DEFAULT_ORGANISATION:
+            raise OrganisationInUseError("the default organisation cannot be removed")
+        if scene_count:
+            raise OrganisationInUseError(
+                f"organisation {organisation!r} still holds {scene_count} scene(s): delete them first")
+        with self._transaction() as db:
+            db.execute("DELETE FROM auth_organisations WHERE id = ?", (organisation,))
+
+    def organisation_members(self, organisation: str) -> list[tuple[str, Role]]:
+        """(user name, role) of every member of the organisation, by name."""
+        self.get_organisation(organisation)
+        rows = self._read(
+            "SELECT u.name, m.role FROM auth_memberships m JOIN auth_users u ON u.id = m.user_id"
+            " WHERE m.organisation_id = ? ORDER BY u.name", (organisation,))
+        return [(r["name"], Role(r["role"])) for r in rows]
+
+    # ---- users ---------------------------------------------------------------------------------
+
+    def _user(self, row: sqlite3.Row, db: sqlite3.Connection | None = None) -> User:
+        query = "SELECT organisation_id, role FROM auth_memberships WHERE user_id = ? ORDER BY organisation_id"
+        members = self._read(query, (row["id"],)) if db is None else db.execute(query, (row["id"],)).fetchall()
+        return User(
+            id=row["id"], name=row["name"], created_at=_parse(row["created_at"]),
+            platform_admin=bool(row["platform_admin"]),
+            memberships=tuple(Membership(m["organisation_id"], Role(m["role"])) for m in members),
+            has_password=row["password_hash"] is not None,
+        )
+
+    def _user_row(self, db: sqlite3.Connection, name: str) -> sqlite3.Row:
+        row = db.execute("SELECT * FROM auth_users WHERE name = ?", (name,)).fetchone()
+        if row is None:
+            raise UserNotFoundError(f"no user named {name!r}")
+        return row
+
+    def _organisation_row(self, db: sqlite3.Connection, organisation: str) -> None:
+        if db.execute("SELECT 1 FROM auth_organisations WHERE id = ?", (organisation,)).fetchone() is None:
+            raise OrganisationNotFoundError(f"no organisation {organisation!r}")
+
+    def create_user(self, name: str, role: Role, organisation: str = DEFAULT_ORGANISATION) -> User:
+        """A new user: a platform admin for ``role`` admin, else a member of ``organisation`` with
+        ``role``."""
+        check_user_name(name)
+        with self._transaction() as db:
+            if role is not Role.ADMIN:
+                self._organisation_row(db, organisation)
+            try:
                 cursor = db.execute(
-                    "INSERT INTO auth_users (name, role, created_at) VALUES (?, ?, ?)",
-                    (name, role.value, _iso(self._clock())),
+                    "INSERT INTO auth_users (name, platform_admin, created_at) VALUES (?, ?, ?)",
+                    (name, int(role is Role.ADMIN), _iso(self._clock())),
                 )
             except sqlite3.IntegrityError:
                 raise UserExistsError(f"user {name!r} already exists") from None
+            if role is not Role.ADMIN:
+                db.execute("INSERT INTO auth_memberships (user_id, organisation_id, role) VALUES (?, ?, ?)",
+                           (cursor.lastrowid, organisation, role.value))
             row = db.execute("SELECT * FROM auth_users WHERE id = ?", (cursor.lastrowid,)).fetchone()
-        return self._user(row)
+            return self._user(row, db)
 
-    def list_users(self) -> list[User]:
-        return [self._user(row) for row in self._read("SELECT * FROM auth_users ORDER BY name")]
+    def list_users(self, organisation: str | None = None) -> list[User]:
+        """Every user, by name (only the members of ``organisation`` when given)."""
+        if organisation is None:
+            rows = self._read("SELECT * FROM auth_users ORDER BY name")
+        else:
+            self.get_organisation(organisation)
+            rows = self._read(
+                "SELECT u.* FROM auth_users u JOIN auth_memberships m ON m.user_id = u.id"
+                " WHERE m.organisation_id = ? ORDER BY u.name", (organisation,))
+        return [self._user(row) for row in rows]
 
     def get_user(self, name: str) -> User:
         rows = self._read("SELECT * FROM auth_users WHERE name = ?", (name,))
@@ -238,31 +477,190 @@ class AuthStore:
     @staticmethod
     def _other_admins(db: sqlite3.Connection, user_id: int) -> int:
         return db.execute(
-            "SELECT count(*) FROM auth_users WHERE role = 'admin' AND id != ?", (user_id,)
+            "SELECT count(*) FROM auth_users WHERE platform_admin = 1 AND id != ?", (user_id,)
         ).fetchone()[0]
 
-    def set_role(self, name: str, role: Role) -> User:
-        """Change a user's role; refuses to demote the last admin."""
+    def set_platform_admin(self, name: str, admin: bool) -> User:
+        """Make a user a platform admin or take it back; refuses to demote the last admin."""
         with self._transaction() as db:
-            row = db.execute("SELECT * FROM auth_users WHERE name = ?", (name,)).fetchone()
-            if row is None:
-                raise UserNotFoundError(f"no user named {name!r}")
-            if row["role"] == "admin" and role is not Role.ADMIN and self._other_admins(db, row["id"]) == 0:
+            row = self._user_row(db, name)
+            if row["platform_admin"] and not admin and self._other_admins(db, row["id"]) == 0:
                 raise LastAdminError(f"{name!r} is the only admin: make another admin first")
-            db.execute("UPDATE auth_users SET role = ? WHERE id = ?", (role.value, row["id"]))
-            row = db.execute("SELECT * FROM auth_users WHERE id = ?", (row["id"],)).fetchone()
-        return self._user(row)
+            db.execute("UPDATE auth_users SET platform_admin = ? WHERE id = ?", (int(admin), row["id"]))
+            return self._user(db.execute("SELECT * FROM auth_users WHERE id = ?", (row["id"],)).fetchone(), db)
+
+    def set_membership(self, name: str, organisation: str, role: Role) -> User:
+        """Give a user ``role`` in ``organisation`` (added as a member when not one yet)."""
+        _member_role(role)
+        with self._transaction() as db:
+            row = self._user_row(db, name)
+            self._organisation_row(db, organisation)
+            db.execute(
+                "INSERT INTO auth_memberships (user_id, organisation_id, role) VALUES (?, ?, ?)"
+                " ON CONFLICT (user_id, organisation_id) DO UPDATE SET role = excluded.role",
+                (row["id"], organisation, role.value))
+            return self._user(row, db)
+
+    def remove_membership(self, name: str, organisation: str) -> User:
+        with self._transaction() as db:
+            row = self._user_row(db, name)
+            self._organisation_row(db, organisation)
+            db.execute("DELETE FROM auth_memberships WHERE user_id = ? AND organisation_id = ?",
+                       (row["id"], organisation))
+            return self._user(row, db)
+
+    def set_role(self, name: str, role: Role, organisation: str = DEFAULT_ORGANISATION) -> User:
+        """``admin``: make the user a platform admin. Another role: the user's role in
+        ``organisation``, and no longer a platform admin (refused for the last admin)."""
+        if role is Role.ADMIN:
+            return self.set_platform_admin(name, True)
+        with self._transaction() as db:
+            row = self._user_row(db, name)
+            if row["platform_admin"] and self._other_admins(db, row["id"]) == 0:
+                raise LastAdminError(f"{name!r} is the only admin: make another admin first")
+            self._organisation_row(db, organisation)
+            db.execute(
+                "INSERT INTO auth_memberships (user_id, organisation_id, role) VALUES (?, ?, ?)"
+                " ON CONFLICT (user_id, organisation_id) DO UPDATE SET role = excluded.role",
+                (row["id"], organisation, role.value))
+            db.execute("UPDATE auth_users SET platform_admin = 0 WHERE id = ?", (row["id"],))
+            return self._user(db.execute("SELECT * FROM auth_users WHERE id = ?", (row["id"],)).fetchone(), db)
 
     def delete_user(self, name: str) -> None:
-        """Remove a user and all their tokens; refuses to remove the last admin."""
+        """Remove a user with their memberships, tokens and sessions; refuses to remove the last admin."""
         with self._transaction() as db:
-            row = db.execute("SELECT * FROM auth_users WHERE name = ?", (name,)).fetchone()
-            if row is None:
-                raise UserNotFoundError(f"no user named {name!r}")
-            if row["role"] == "admin" and self._other_admins(db, row["id"]) == 0:
+            row = self._user_row(db, name)
+            if row["platform_admin"] and self._other_admins(db, row["id"]) == 0:
                 raise LastAdminError(f"{name!r} is the only admin: make another admin first")
             db.execute("DELETE FROM auth_tokens WHERE user_id = ?", (row["id"],))
+            db.execute("DELETE FROM auth_sessions WHERE user_id = ?", (row["id"],))
+            db.execute("DELETE FROM auth_memberships WHERE user_id = ?", (row["id"],))
             db.execute("DELETE FROM auth_users WHERE id = ?", (row["id"],))
+
+    # ---- passwords -----------------------------------------------------------------------------
+
+    def set_password(self, name: str, password: str) -> None:
+        """Set a user's password (an admin's reset, or the user's own change once checked) and end
+        every browser session of theirs: whoever knew the old password is signed out."""
+        try:
+            passwords.check_new_password(password, name)
+        except passwords.WeakPasswordError as error:
+            raise WeakPasswordError(str(error)) from None
+        hashed = passwords.hash_password(password)  # slow: outside the lock
+        with self._transaction() as db:
+            row = self._user_row(db, name)
+            db.execute("UPDATE auth_users SET password_hash = ?, password_changed_at = ? WHERE id = ?",
+                       (hashed, _iso(self._clock()), row["id"]))
+            db.execute("UPDATE auth_sessions SET revoked_at = coalesce(revoked_at, ?) WHERE user_id = ?",
+                       (_iso(self._clock()), row["id"]))
+
+    def change_password(self, name: str, current: str, new: str) -> None:
+        """The user's own change: ``current`` must be their password now."""
+        rows = self._read("SELECT password_hash FROM auth_users WHERE name = ?", (name,))
+        if not rows:
+            raise UserNotFoundError(f"no user named {name!r}")
+        hashed = rows[0]["password_hash"]
+        if not passwords.verify_password(hashed or passwords.dummy_hash(), current) or hashed is None:
+            raise WrongPasswordError("the current password is not right")
+        self.set_password(name, new)
+
+    # ---- sign-in and browser sessions ----------------------------------------------------------
+
+    def _failures_since(self, db: sqlite3.Connection, column: str, key: str, since: float) -> tuple[int, float]:
+        row = db.execute(f"SELECT count(*), min(at) FROM auth_sign_in_failures WHERE {column} = ? AND at >= ?",
+                         (key, since)).fetchone()
+        return row[0], row[1] or since
+
+    def _limit(self, user_key: str, client: str) -> None:
+        now = time.time()
+        since = now - self.policy.failure_window_s
+        with self._transaction() as db:
+            db.execute("DELETE FROM auth_sign_in_failures WHERE at < ?", (since,))
+            for column, key, allowed in (("user_key", user_key, self.policy.failures_per_user),
+                                         ("client", client, self.policy.failures_per_client)):
+                count, oldest = self._failures_since(db, column, key, since)
+                if count >= allowed:
+                    raise SignInLimitedError(max(1, int(oldest + self.policy.failure_window_s - now) + 1))
+
+    def sign_in(self, name: str, password: str, client: str, log) -> BrowserSession:
+        """Check a name and password and open a browser session. A wrong name or password is
+        :class:`SignInRefusedError` (the same for both) and is counted against the name and the
+        client address; past :class:`SessionPolicy`'s limits the attempt is refused before the
+        password is even checked (:class:`SignInLimitedError`). Every refusal is logged on ``log``
+        with the name (escaped) and the address, never the password."""
+        user_key = name.casefold()[:64]
+        try:
+            self._limit(user_key, client)
+        except SignInLimitedError:
+            log.warning("sign-in refused (rate limit) for user %s from %s", _log_name(name), client)
+            raise
+        rows = self._read("SELECT * FROM auth_users WHERE name = ?", (name,))
+        hashed = rows[0]["password_hash"] if rows else None
+        matched = passwords.verify_password(hashed or passwords.dummy_hash(), password) and hashed is not None
+        if not matched:
+            with self._transaction() as db:
+                db.execute("INSERT INTO auth_sign_in_failures (user_key, client, at) VALUES (?, ?, ?)",
+                           (user_key, client, time.time()))
+            reason = "unknown user" if not rows else ("no password set" if hashed is None else "wrong password")
+            log.warning("sign-in failed for user %s from %s: %s", _log_name(name), client, reason)
+            raise SignInRefusedError("wrong user name or password")
+        if passwords.needs_rehash(hashed):
+            rehashed = passwords.hash_password(password)
+            with self._transaction() as db:
+                db.execute("UPDATE auth_users SET password_hash = ? WHERE id = ?", (rehashed, rows[0]["id"]))
+        secret, csrf = secrets.token_urlsafe(32), secrets.token_urlsafe(32)
+        now = self._clock()
+        expires_at = now + self.policy.lifetime
+        with self._transaction() as db:
+            db.execute("DELETE FROM auth_sign_in_failures WHERE user_key = ?", (user_key,))
+            db.execute(
+                "INSERT INTO auth_sessions (digest, user_id, csrf_digest, created_at, expires_at, last_seen_at)"
+                " VALUES (?, ?, ?, ?, ?, ?)",
+                (token_digest(secret, self._pepper), rows[0]["id"], token_digest(csrf, self._pepper),
+                 _iso(now), _iso(expires_at), _iso(now)))
+            db.execute("DELETE FROM auth_sessions WHERE expires_at < ?", (_iso(now - timedelta(days=1)),))
+            user = self._user(rows[0], db)
+        log.info("user %s signed in from %s", _log_name(name), client)
+        return BrowserSession(secret=secret, csrf=csrf, user=user, expires_at=expires_at)
+
+    def authenticate_session(self, secret: str) -> tuple[User, str]:
+        """The user of a session cookie and the digest of its CSRF token; :class:`InvalidSessionError`
+        when it is unknown, past its lifetime, idle too long or signed out."""
+        if not (20 <= len(secret) <= 100):
+            raise InvalidSessionError("unknown")
+        rows = self._read(
+            "SELECT s.id AS session_id, s.csrf_digest, s.expires_at, s.last_seen_at, s.revoked_at, u.*"
+            " FROM auth_sessions s JOIN auth_users u ON u.id = s.user_id WHERE s.digest = ?",
+            (token_digest(secret, self._pepper),))
+        if not rows:
+            raise InvalidSessionError("unknown")
+        row = rows[0]
+        now = self._clock()
+        if row["revoked_at"] is not None:
+            raise InvalidSessionError("signed-out")
+        if now >= _parse(row["expires_at"]):
+            raise InvalidSessionError("expired")
+        last_seen = _parse(row["last_seen_at"])
+        if now - last_seen >= self.policy.idle:
+            raise InvalidSessionError("idle")
+        if now - last_seen >= LAST_USED_RESOLUTION:
+            try:
+                with self._lock:
+                    self._db.execute("UPDATE auth_sessions SET last_seen_at = ? WHERE id = ?",
+                                     (_iso(now), row["session_id"]))
+            except sqlite3.OperationalError:  # database busy: the bookkeeping waits for next time
+                pass
+        return self._user(row), row["csrf_digest"]
+
+    def csrf_matches(self, csrf_digest: str, presented: str) -> bool:
+        """Constant-time check of the ``X-CSRF-Token`` a page sent against its session's."""
+        return digests_match(csrf_digest, presented, self._pepper)
+
+    def sign_out(self, secret: str) -> None:
+        """End the browser session of this cookie (nothing when it is unknown)."""
+        with self._transaction() as db:
+            db.execute("UPDATE auth_sessions SET revoked_at = coalesce(revoked_at, ?) WHERE digest = ?",
+                       (_iso(self._clock()), token_digest(secret, self._pepper)))
 
     # ---- tokens --------------------------------------------------------------------------------
 
@@ -321,14 +719,14 @@ class AuthStore:
         return token, db.execute(self._TOKEN_SELECT + " WHERE t.prefix = ?", (prefix,)).fetchone()
 
     def bootstrap_admin(self, name: str = "admin") -> IssuedToken | None:
-        """Create an admin and its first token when the platform has no user at all, else None.
-        Atomic across processes: of several services starting together, one creates it."""
+        """Create a platform admin and its first token when the platform has no user at all, else
+        None. Atomic across processes: of several services starting together, one creates it."""
         check_user_name(name)
         with self._transaction() as db:
             if db.execute("SELECT count(*) FROM auth_users").fetchone()[0] > 0:
                 return None
             cursor = db.execute(
-                "INSERT INTO auth_users (name, role, created_at) VALUES (?, 'admin', ?)",
+                "INSERT INTO auth_users (name, platform_admin, created_at) VALUES (?, 1, ?)",
                 (name, _iso(self._clock())),
             )
             token, row = self._insert_token(db, cursor.lastrowid, "first admin token", None)

@@ -1,4 +1,5 @@
-"""``campata users ...`` and ``campata tokens ...``: manage accounts and API tokens from the shell.
+"""``campata users ...``, ``campata orgs ...`` and ``campata tokens ...``: manage accounts,
+organisations and API tokens from the shell.
 
 They work on the platform's index database directly (``CAMPATA_DATA_DIR``), so they run beside a
 live server or before its first start. A token's secret is printed once, when it is created.
@@ -13,10 +14,12 @@ from typing import Annotated
 
 import typer
 
-from campata.auth import AuthError, AuthStore, Role, TokenInfo, UnknownRoleError
+from campata.auth import DEFAULT_ORGANISATION, AuthError, AuthStore, Role, TokenInfo, UnknownRoleError, User
 from campata.config import InsecureSettingsError, Settings, check_secrets
 
-users_app = typer.Typer(help="Manage users (roles: viewer < inspector < manager < admin).", no_args_is_help=True)
+users_app = typer.Typer(help="Manage users: a role (viewer < inspector < manager) in each of their organisations, "
+                        "or admin of the whole platform.", no_args_is_help=True)
+orgs_app = typer.Typer(help="Manage organisations and their members.", no_args_is_help=True)
 tokens_app = typer.Typer(help="Issue, list and revoke API tokens.", no_args_is_help=True)
 
 
@@ -51,41 +54,71 @@ def _state(info: TokenInfo) -> str:
     return "active"
 
 
+_ORGANISATION_OPTION = typer.Option("--organisation", "-o", help="The organisation the role is held in")
+
+
+def _roles(user: User) -> str:
+    """``admin`` for a platform admin, else ``org:role`` for each membership."""
+    parts = ["admin"] if user.platform_admin else []
+    parts += [f"{m.organisation}:{m.role.value}" for m in user.memberships]
+    return ", ".join(parts) or "-"
+
+
+def _read_new_password(name: str) -> str:
+    return typer.prompt(f"New password for {name}", hide_input=True, confirmation_prompt=True)
+
+
 @users_app.command("add")
 def users_add(
     name: str,
-    role: Annotated[str, typer.Option(help="viewer, inspector, manager or admin")] = "viewer",
+    role: Annotated[str, typer.Option(help="viewer, inspector or manager in the organisation; admin: platform admin")] = "viewer",
+    organisation: Annotated[str, _ORGANISATION_OPTION] = DEFAULT_ORGANISATION,
+    password: Annotated[bool, typer.Option("--password", help="Ask for a password to sign in on the pages")] = False,
 ) -> None:
-    """Create a user with a role."""
+    """Create a user with a role in an organisation (or a platform admin)."""
     with _auth_store() as store:
-        user = store.create_user(name, Role.parse(role))
-    typer.echo(f"Added user {user.name} with role {user.role.value}.")
+        user = store.create_user(name, Role.parse(role), organisation)
+        if password:
+            store.set_password(name, _read_new_password(name))
+    typer.echo(f"Added user {user.name}: {_roles(user)}.")
     typer.echo(f"Issue a token with: campata tokens create {user.name}")
 
 
 @users_app.command("list")
-def users_list() -> None:
-    """List users and their roles."""
+def users_list(
+    organisation: Annotated[str | None, typer.Option("--organisation", "-o", help="Only this organisation's members")] = None,
+) -> None:
+    """List users, their organisations and roles."""
     with _auth_store() as store:
-        users = store.list_users()
+        users = store.list_users(organisation)
         counts = {user.name: 0 for user in users}
         for info in store.list_tokens():
-            if _state(info) == "active":
+            if _state(info) == "active" and info.user_name in counts:
                 counts[info.user_name] += 1
     if not users:
         typer.echo("No users yet.")
         return
-    typer.echo(f"{'NAME':<32} {'ROLE':<10} {'ACTIVE TOKENS':>13}  CREATED")
+    typer.echo(f"{'NAME':<32} {'ROLES':<40} {'PASSWORD':<8} {'ACTIVE TOKENS':>13}  CREATED")
     for user in users:
-        typer.echo(f"{user.name:<32} {user.role.value:<10} {counts[user.name]:>13}  {_when(user.created_at)}")
+        typer.echo(f"{user.name:<32} {_roles(user):<40} {'yes' if user.has_password else 'no':<8} "
+                   f"{counts[user.name]:>13}  {_when(user.created_at)}")
 
 
 @users_app.command("set-role")
-def users_set_role(name: str, role: str) -> None:
-    """Change a user's role."""
+def users_set_role(name: str, role: str, organisation: Annotated[str, _ORGANISATION_OPTION] = DEFAULT_ORGANISATION) -> None:
+    """Set a user's role in an organisation (admin: make them a platform admin)."""
     with _auth_store() as store:
-        user = store.set_role(name, Role.parse(role))
-    typer.echo(f"User {user.name} now has role {user.role.value}.")
+        user = store.set_role(name, Role.parse(role), organisation)
+    typer.echo(f"User {user.name} now has: {_roles(user)}.")
+
+
+@users_app.command("passwd")
+def users_passwd(name: str) -> None:
+    """Set (or reset) a user's password; they are signed out of every browser."""
+    with _auth_store() as store:
+        store.get_user(name)
+        store.set_password(name, _read_new_password(name))
+    typer.echo(f"Password of {name} set; their browser sessions have ended.")
 
 
 @users_app.command("remove")
@@ -94,6 +127,65 @@ def users_remove(name: str) -> None:
     with _auth_store() as store:
         store.delete_user(name)
     typer.echo(f"Removed user {name} and their tokens.")
+
+
+@orgs_app.command("add")
+def orgs_add(organisation: str, title: Annotated[str, typer.Option(help="The name people read")]) -> None:
+    """Create an organisation (its id: lower-case letters, digits and hyphens)."""
+    with _auth_store() as store:
+        created = store.create_organisation(organisation, title)
+    typer.echo(f"Added organisation {created.id} ({created.title}).")
+    typer.echo(f"Add members with: campata orgs add-member {created.id} USER --role inspector")
+
+
+@orgs_app.command("list")
+def orgs_list() -> None:
+    """List organisations with their member counts."""
+    with _auth_store() as store:
+        rows = [(o, len(store.organisation_members(o.id))) for o in store.list_organisations()]
+    typer.echo(f"{'ID':<32} {'MEMBERS':>7}  TITLE")
+    for organisation, members in rows:
+        typer.echo(f"{organisation.id:<32} {members:>7}  {organisation.title}")
+
+
+@orgs_app.command("rename")
+def orgs_rename(organisation: str, title: str) -> None:
+    """Change the title of an organisation (its id stays)."""
+    with _auth_store() as store:
+        store.rename_organisation(organisation, title)
+    typer.echo(f"Organisation {organisation} is now titled {title!r}.")
+
+
+@orgs_app.command("add-member")
+def orgs_add_member(organisation: str, name: str,
+                    role: Annotated[str, typer.Option(help="viewer, inspector or manager")] = "viewer") -> None:
+    """Make a user a member of an organisation with a role (or change their role there)."""
+    with _auth_store() as store:
+        user = store.set_membership(name, organisation, Role.parse(role))
+    typer.echo(f"User {user.name} now has: {_roles(user)}.")
+
+
+@orgs_app.command("remove-member")
+def orgs_remove_member(organisation: str, name: str) -> None:
+    """Take a user out of an organisation."""
+    with _auth_store() as store:
+        user = store.remove_membership(name, organisation)
+    typer.echo(f"User {user.name} now has: {_roles(user)}.")
+
+
+@orgs_app.command("remove")
+def orgs_remove(organisation: str) -> None:
+    """Remove an organisation that holds no scene (its members stay users)."""
+    from campata.index import open_index
+
+    with _auth_store() as store:
+        index = open_index(store.path)
+        try:
+            scenes = index.scene_count(organisation)
+        finally:
+            index.close()
+        store.delete_organisation(organisation, scene_count=scenes)
+    typer.echo(f"Removed organisation {organisation}.")
 
 
 @tokens_app.command("create")
@@ -143,4 +235,5 @@ def tokens_revoke(prefix: str) -> None:
 
 def register(app: typer.Typer) -> None:
     app.add_typer(users_app, name="users")
+    app.add_typer(orgs_app, name="orgs")
     app.add_typer(tokens_app, name="tokens")

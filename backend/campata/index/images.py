@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 import sqlite3
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Collection, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
@@ -288,13 +288,24 @@ class ImageStore:
         limit: int = 100,
         offset: int = 0,
         oldest_first: bool = False,
+        organisations: Collection[str] | None = None,
+        inbox_author: str | None = None,
     ) -> tuple[list[ImageRecord], int]:
         """Records matching every given filter, newest capture first (``oldest_first``: oldest
         first; photos without a capture time last either way), and the total count.
         ``bbox`` is (min_lon, min_lat, max_lon, max_lat) in degrees; ``inbox`` True keeps the photos
         of the inbox only (no scene), False those in a scene only; ``global_id`` and ``model_id`` keep
-        the photos linked to that element (of that model) or to any element of that model."""
+        the photos linked to that element (of that model) or to any element of that model.
+        ``organisations`` keeps the photos of those organisations' scenes, and those of the inbox
+        uploaded by ``inbox_author`` or by a member of one of them (what a user who is not a
+        platform admin may read; the memberships are :mod:`campata.auth`'s, in the same database)."""
         where, args = [], []
+        if organisations is not None:
+            marks = ",".join("?" * len(organisations))
+            where.append(f"(i.scene_id IN (SELECT id FROM scenes WHERE organisation IN ({marks}))"
+                         " OR (i.scene_id IS NULL AND (i.author = ? OR i.author IN (SELECT u.name FROM auth_users u"
+                         f" JOIN auth_memberships m ON m.user_id = u.id WHERE m.organisation_id IN ({marks})))))")
+            args += [*organisations, inbox_author, *organisations]
         if scene_id is not None:
             where.append("i.scene_id = ?")
             args.append(scene_id)

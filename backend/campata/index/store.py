@@ -27,16 +27,20 @@ from typing import Any
 
 import numpy as np
 
+from campata.auth.schema import DEFAULT_ORGANISATION
 from campata.index import spatial
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS scenes (
-    id          TEXT PRIMARY KEY,
-    name        TEXT NOT NULL,
-    name_key    TEXT NOT NULL UNIQUE,   -- casefolded name: scene names are unique regardless of case
-    description TEXT NOT NULL DEFAULT '',
-    created_at  TEXT NOT NULL
+    id           TEXT PRIMARY KEY,
+    name         TEXT NOT NULL,
+    name_key     TEXT NOT NULL,         -- casefolded name: unique in its organisation regardless of case
+    description  TEXT NOT NULL DEFAULT '',
+    created_at   TEXT NOT NULL,
+    organisation TEXT NOT NULL,         -- the organisation the scene belongs to (campata.auth)
+    UNIQUE (organisation, name_key)
 );
+CREATE INDEX IF NOT EXISTS scenes_by_organisation ON scenes (organisation);
 CREATE TABLE IF NOT EXISTS models (
     id            TEXT PRIMARY KEY,
     scene_id      TEXT NOT NULL,
@@ -121,6 +125,7 @@ class SceneRecord:
     description: str
     created_at: str
     model_count: int = 0
+    organisation: str = DEFAULT_ORGANISATION
 
 
 @dataclass(frozen=True)
@@ -269,7 +274,11 @@ class Index:
         self._connections: list[sqlite3.Connection] = []
         self._lock = threading.Lock()
         self._closed = False
-        self._conn().executescript("BEGIN IMMEDIATE;\n" + SCHEMA + "\nCOMMIT;")
+        with self.write() as db:
+            _scenes_with_organisations(db)
+            for statement in SCHEMA.split(";"):
+                if statement.strip():
+                    db.execute(statement)
 
     # ---- connections ---------------------------------------------------------------------------
     def _conn(self) -> sqlite3.Connection:
@@ -322,8 +331,10 @@ class Index:
         try:
             with self.write() as db:
                 db.execute(
-                    "INSERT INTO scenes (id, name, name_key, description, created_at) VALUES (?, ?, ?, ?, ?)",
-                    (scene.id, scene.name, scene.name.casefold(), scene.description, scene.created_at),
+                    "INSERT INTO scenes (id, name, name_key, description, created_at, organisation)"
+                    " VALUES (?, ?, ?, ?, ?, ?)",
+                    (scene.id, scene.name, scene.name.casefold(), scene.description, scene.created_at,
+                     scene.organisation),
                 )
         except sqlite3.IntegrityError as e:
             raise DuplicateSceneNameError(f"a scene named {scene.name!r} exists already") from e
@@ -340,23 +351,34 @@ class Index:
         ).fetchone()
         return _scene_from_row(row) if row else None
 
-    def find_scene_by_name(self, name: str) -> SceneRecord | None:
+    def find_scene_by_name(self, name: str, organisation: str = DEFAULT_ORGANISATION) -> SceneRecord | None:
+        """The scene of that name (regardless of case) in ``organisation``, or None."""
         row = self.read().execute(
             "SELECT s.*, (SELECT COUNT(*) FROM models m WHERE m.scene_id = s.id AND m.status != 'deleting')"
-            " AS model_count FROM scenes s WHERE s.name_key = ?",
-            (name.casefold(),),
+            " AS model_count FROM scenes s WHERE s.organisation = ? AND s.name_key = ?",
+            (organisation, name.casefold()),
         ).fetchone()
         return _scene_from_row(row) if row else None
 
-    def list_scenes(self) -> list[SceneRecord]:
-        rows = self.read().execute(
-            "SELECT s.*, (SELECT COUNT(*) FROM models m WHERE m.scene_id = s.id AND m.status != 'deleting')"
-            " AS model_count FROM scenes s ORDER BY s.created_at, s.name"
-        ).fetchall()
+    def list_scenes(self, organisations: Iterable[str] | None = None) -> list[SceneRecord]:
+        """Every scene, oldest first; only those of ``organisations`` when given."""
+        sql = ("SELECT s.*, (SELECT COUNT(*) FROM models m WHERE m.scene_id = s.id AND m.status != 'deleting')"
+               " AS model_count FROM scenes s")
+        args: tuple[str, ...] = ()
+        if organisations is not None:
+            args = tuple(organisations)
+            sql += f" WHERE s.organisation IN ({','.join('?' * len(args))})"
+        rows = self.read().execute(sql + " ORDER BY s.created_at, s.name", args).fetchall()
         return [_scene_from_row(r) for r in rows]
 
-    def scene_count(self) -> int:
-        return self.read().execute("SELECT COUNT(*) FROM scenes").fetchone()[0]
+    def scene_count(self, organisation: str | None = None) -> int:
+        if organisation is None:
+            return self.read().execute("SELECT COUNT(*) FROM scenes").fetchone()[0]
+        return self.read().execute("SELECT COUNT(*) FROM scenes WHERE organisation = ?", (organisation,)).fetchone()[0]
+
+    def scene_organisations(self) -> dict[str, str]:
+        """Scene id -> its organisation, for every scene."""
+        return dict(self.read().execute("SELECT id, organisation FROM scenes").fetchall())
 
     # ---- models --------------------------------------------------------------------------------
     def claim_model(self, model: ModelRecord) -> ModelRecord | None:
@@ -666,7 +688,23 @@ class Index:
 
 def _scene_from_row(row: sqlite3.Row) -> SceneRecord:
     return SceneRecord(id=row["id"], name=row["name"], description=row["description"],
-                       created_at=row["created_at"], model_count=row["model_count"])
+                       created_at=row["created_at"], model_count=row["model_count"],
+                       organisation=row["organisation"])
+
+
+def _scenes_with_organisations(db: sqlite3.Connection) -> None:
+    """A ``scenes`` table made before organisations (names unique platform-wide, no organisation
+    column) is copied into the current shape, every scene in the default organisation."""
+    columns = {row[1] for row in db.execute("PRAGMA table_info(scenes)")}
+    if not columns or "organisation" in columns:
+        return
+    db.execute("ALTER TABLE scenes RENAME TO scenes_before_organisations")
+    db.execute(SCHEMA[SCHEMA.index("CREATE TABLE IF NOT EXISTS scenes"):SCHEMA.index(");") + 2])
+    db.execute(
+        "INSERT INTO scenes (id, name, name_key, description, created_at, organisation)"
+        " SELECT id, name, name_key, description, created_at, ? FROM scenes_before_organisations",
+        (DEFAULT_ORGANISATION,))
+    db.execute("DROP TABLE scenes_before_organisations")
 
 
 def _write_model(db: sqlite3.Connection, m: ModelRecord) -> None:

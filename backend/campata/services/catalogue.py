@@ -14,7 +14,10 @@ from __future__ import annotations
 import json
 from typing import Any
 
+from urllib.parse import unquote
+
 from campata import vocab
+from campata.auth.schema import DEFAULT_ORGANISATION
 from campata.index import Extent, ModelRecord, SceneRecord
 from campata.terms import date_time as _datetime
 from campata.terms import double as _double
@@ -63,6 +66,7 @@ def scene_triples(scene: SceneRecord) -> list[str]:
         f"{s} <{vocab.RDFS}label> {_str(scene.name)} .",
         f"{s} <{vocab.DCTERMS}description> {_str(scene.description)} .",
         f"{s} <{vocab.DCTERMS}created> {_datetime(scene.created_at)} .",
+        f"{s} <{C}organisation> {_iri(vocab.organisation_iri(scene.organisation))} .",
     ]
 
 
@@ -188,17 +192,25 @@ def _time(value: object) -> str:
 _P = vocab.sparql_prefixes()
 
 
+_ORGANISATION_PREFIX = vocab.organisation_iri("")
+
+
 def read_scenes(graph: GraphStore) -> list[SceneRecord]:
+    """Every scene of the graph store. A scene graph written before organisations (no
+    ``campata:organisation``) belongs to the default organisation."""
     rows = graph.select(
-        _P + "SELECT ?id ?name ?description ?created WHERE { GRAPH ?g { ?s a campata:Scene ;"
+        _P + "SELECT ?id ?name ?description ?created ?organisation WHERE { GRAPH ?g { ?s a campata:Scene ;"
         " dcterms:identifier ?id ; rdfs:label ?name ; dcterms:created ?created ."
-        " OPTIONAL { ?s dcterms:description ?description } } }"
+        " OPTIONAL { ?s dcterms:description ?description } OPTIONAL { ?s campata:organisation ?organisation } } }"
     )
-    return [
-        SceneRecord(id=str(r["id"]), name=str(r["name"]), description=str(r.get("description") or ""),
-                    created_at=_time(r["created"]))
-        for r in rows
-    ]
+    out = []
+    for r in rows:
+        organisation = str(r.get("organisation") or "")
+        organisation = (organisation[len(_ORGANISATION_PREFIX):] if organisation.startswith(_ORGANISATION_PREFIX)
+                        else DEFAULT_ORGANISATION)
+        out.append(SceneRecord(id=str(r["id"]), name=str(r["name"]), description=str(r.get("description") or ""),
+                               created_at=_time(r["created"]), organisation=unquote(organisation)))
+    return out
 
 
 def read_models(graph: GraphStore, scene_id: str) -> list[ModelRecord]:

@@ -169,12 +169,15 @@ def _existing_scene(platform: Platform, scene_id: str) -> str:
     return scene_id
 
 
-def _choose_scene(platform: Platform, scene_id: str | None, nearby: list | None) -> str | None:
+def _choose_scene(platform: Platform, scene_id: str | None, nearby: list | None,
+                  choosable: set[str] | None = None) -> str | None:
     """The given scene (which must exist), else the scene of the nearest model within S_max
-    (``nearby``: :func:`_nearby`, None without a position), else None: the inbox."""
+    (``nearby``: :func:`_nearby`, None without a position) among the ``choosable`` scenes (those
+    the uploader may add photos to; None: any), else None: the inbox."""
     if scene_id is not None:
         return _existing_scene(platform, scene_id)
-    return nearby[0].model.scene_id if nearby else None
+    candidates = [n for n in nearby or () if choosable is None or n.model.scene_id in choosable]
+    return candidates[0].model.scene_id if candidates else None
 
 
 MOVED_TO_INBOX = "moved to the inbox: the photo is in no scene"
@@ -293,10 +296,11 @@ def _prepare(
     author: str | None,
     scene_radius_m: float | None = None,
     far_photos: FarPhotos = "inbox",
+    choosable_scenes: set[str] | None = None,
 ) -> ImageRecord:
     pose = meta.pose
     nearby = _nearby(platform, pose) if pose is not None else None
-    scene = _choose_scene(platform, scene_id, nearby)
+    scene = _choose_scene(platform, scene_id, nearby, choosable_scenes)
     inbox_reason = NO_SCENE_NEARBY
     if scene is not None and scene_id is not None and scene_radius_m is not None:
         far = far_from_scene(platform, pose, scene, scene_radius_m)
@@ -368,11 +372,13 @@ def ingest_image(
     sha256: str | None = None,
     scene_radius_m: float | None = None,
     far_photos: FarPhotos = "inbox",
+    choosable_scenes: set[str] | None = None,
 ) -> IngestOutcome:
     """Validate, register and store one photo (module docstring). All-or-nothing. ``sha256`` is
     the hex SHA-256 of ``data`` when the caller computed it already (the upload spooler does).
     With ``scene_id`` and ``scene_radius_m``, a photo farther than that from every model of the
-    scene goes to the inbox (``far_photos="inbox"``) or is refused with :class:`FarFromSceneError`."""
+    scene goes to the inbox (``far_photos="inbox"``) or is refused with :class:`FarFromSceneError`.
+    Without ``scene_id``, the scene is chosen among ``choosable_scenes`` (None: every scene)."""
     settings = platform.settings
     image = open_jpeg(data, max_bytes=settings.max_image_upload_bytes, max_pixels=settings.max_image_pixels)
     if sha256 is None:
@@ -384,7 +390,7 @@ def ingest_image(
     meta = read_metadata(image)
     renditions = make_renditions(image)
     record = _prepare(platform, data, sha256, meta, filename=filename, scene_id=scene_id, author=author,
-                      scene_radius_m=scene_radius_m, far_photos=far_photos)
+                      scene_radius_m=scene_radius_m, far_photos=far_photos, choosable_scenes=choosable_scenes)
     metadata_json = metadata_literal(meta)
     # the claim is the ingest's write-ahead intent (the graph it writes to); one a dead process
     # left on these bytes is rolled back first (campata.services.image_recovery)

@@ -172,9 +172,13 @@ def list_models(platform: Platform, scene_id: str) -> list[ModelRecord]:
 
 
 def nearby_models(platform: Platform, lat_deg: float, lon_deg: float, radius_m: float = 200.0,
-                  limit: int | None = None) -> list[NearbyModel]:
-    """Models whose extent lies within ``radius_m`` of the point, nearest first (the R*Tree)."""
-    return platform.index.models_near(lat_deg, lon_deg, radius_m, limit=limit)
+                  limit: int | None = None, scene_ids: set[str] | None = None) -> list[NearbyModel]:
+    """Models whose extent lies within ``radius_m`` of the point, nearest first (the R*Tree); only
+    those of ``scene_ids`` when given (the scenes a caller may read)."""
+    if scene_ids is None:
+        return platform.index.models_near(lat_deg, lon_deg, radius_m, limit=limit)
+    found = [n for n in platform.index.models_near(lat_deg, lon_deg, radius_m) if n.model.scene_id in scene_ids]
+    return found[:limit] if limit is not None else found
 
 
 _plans: dict[tuple[int, str, str], list[tuple[float, float]] | None] = {}

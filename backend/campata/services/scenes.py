@@ -7,10 +7,12 @@ catalogue entries of its models; the index keeps a derived copy for fast listing
 from __future__ import annotations
 
 import uuid
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from typing import TYPE_CHECKING
 
+from campata.auth.schema import DEFAULT_ORGANISATION
 from campata.index import DuplicateSceneNameError, Extent, ModelBrief, SceneRecord, utc_now
 from campata.index.spatial import union_extent
 from campata.services import catalogue
@@ -22,10 +24,13 @@ if TYPE_CHECKING:
     from campata.platform import Platform
 
 
-def create_scene(platform: Platform, name: str, description: str = "") -> SceneRecord:
-    """Create a scene. Names are unique regardless of case (409 otherwise). The index row claims
-    the name first, then the scene graph is written; a failure of the graph removes the row."""
-    scene = SceneRecord(id=uuid.uuid4().hex, name=name.strip(), description=description, created_at=utc_now())
+def create_scene(platform: Platform, name: str, description: str = "",
+                 organisation: str = DEFAULT_ORGANISATION) -> SceneRecord:
+    """Create a scene in ``organisation``. Names are unique in an organisation regardless of case
+    (409 otherwise). The index row claims the name first, then the scene graph is written; a failure
+    of the graph removes the row."""
+    scene = SceneRecord(id=uuid.uuid4().hex, name=name.strip(), description=description, created_at=utc_now(),
+                        organisation=organisation)
     try:
         platform.index.insert_scene(scene)
     except DuplicateSceneNameError:
@@ -45,25 +50,26 @@ def get_scene(platform: Platform, scene_id: str) -> SceneRecord:
     return scene
 
 
-def find_scene(platform: Platform, name: str) -> SceneRecord | None:
-    return platform.index.find_scene_by_name(name)
+def find_scene(platform: Platform, name: str, organisation: str = DEFAULT_ORGANISATION) -> SceneRecord | None:
+    return platform.index.find_scene_by_name(name, organisation)
 
 
-def ensure_scene(platform: Platform, name: str) -> tuple[SceneRecord, bool]:
-    """The scene of that name, created when missing; returns (scene, created)."""
-    scene = find_scene(platform, name)
+def ensure_scene(platform: Platform, name: str, organisation: str = DEFAULT_ORGANISATION) -> tuple[SceneRecord, bool]:
+    """The scene of that name in ``organisation``, created when missing; returns (scene, created)."""
+    scene = find_scene(platform, name, organisation)
     if scene is not None:
         return scene, False
     try:
-        return create_scene(platform, name), True
+        return create_scene(platform, name, organisation=organisation), True
     except SceneExistsError:  # created concurrently
-        scene = find_scene(platform, name)
+        scene = find_scene(platform, name, organisation)
         assert scene is not None
         return scene, False
 
 
-def list_scenes(platform: Platform) -> list[SceneRecord]:
-    return platform.index.list_scenes()
+def list_scenes(platform: Platform, organisations: Iterable[str] | None = None) -> list[SceneRecord]:
+    """Every scene, oldest first (only those of ``organisations`` when given)."""
+    return platform.index.list_scenes(organisations)
 
 
 @dataclass(frozen=True)

@@ -21,8 +21,12 @@ JobStatus = Literal["queued", "running", "done", "failed"]
 
 
 class SceneCreate(BaseModel):
-    name: str = Field(min_length=1, max_length=200, description="Unique scene name, e.g. 'Volto Santo'.")
+    name: str = Field(min_length=1, max_length=200,
+                      description="Scene name, unique in its organisation, e.g. 'Volto Santo'.")
     description: str = Field(default="", max_length=10_000)
+    organisation: str | None = Field(
+        default=None, max_length=64,
+        description="The organisation it belongs to (default: the only one where you are a manager).")
 
     @field_validator("name")
     @classmethod
@@ -63,6 +67,7 @@ class ScenePublic(BaseModel):
     description: str
     created_at: str
     model_count: int
+    organisation: str = Field(description="The organisation the scene belongs to.")
     photo_count: int = Field(default=0, description="Photos in the scene (registered or not; the inbox excluded).")
     registered_photo_count: int = Field(default=0, description="Photos of the scene with a pose in it.")
     first_capture_at: str | None = Field(default=None, description="Earliest capture time of its photos (UTC).")
@@ -75,7 +80,7 @@ class ScenePublic(BaseModel):
     @classmethod
     def of(cls, scene: SceneRecord, summary: SceneSummary | None = None) -> ScenePublic:
         out = cls(id=scene.id, name=scene.name, description=scene.description,
-                  created_at=scene.created_at, model_count=scene.model_count)
+                  created_at=scene.created_at, model_count=scene.model_count, organisation=scene.organisation)
         if summary is None:
             return out
         return out.model_copy(update=dict(

@@ -32,7 +32,7 @@ def runner() -> CliRunner:
 def test_users_add_and_list(runner: CliRunner, env, settings: Settings):
     added = runner.invoke(app, ["users", "add", "ada", "--role", "inspector"], env=env)
     assert added.exit_code == 0, added.output
-    assert "Added user ada with role inspector." in added.stdout
+    assert "Added user ada: default:inspector." in added.stdout
     listed = runner.invoke(app, ["users", "list"], env=env)
     assert listed.exit_code == 0
     assert "ada" in listed.stdout and "inspector" in listed.stdout
@@ -115,7 +115,7 @@ def test_the_installed_command_runs_as_a_process(env, tmp_path: Path):
         cwd=tmp_path,
     )
     assert completed.returncode == 0, completed.stderr
-    assert "Added user grace with role admin." in completed.stdout
+    assert "Added user grace: admin." in completed.stdout
     failed = subprocess.run(
         [str(campata), "tokens", "create", "nobody"],
         env={**os.environ, **env},

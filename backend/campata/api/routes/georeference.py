@@ -11,6 +11,8 @@ from fastapi.responses import JSONResponse
 from pydantic import BaseModel, Field
 
 from campata.api.deps import InspectorUser, ManagerUser, PlatformDep, ViewerUser
+from campata.auth.roles import Role
+from campata.services import access
 from campata.services import georef_revisions as revisions
 from campata.services import models as model_service
 from campata.services.schemas import JobPublic, ModelPublic
@@ -79,6 +81,7 @@ def _created(platform, rev, model, job) -> RevisionCreatedPublic:
 def read_georeference_revisions(model_id: str, platform: PlatformDep, user: ViewerUser) -> RevisionsPublic:
     """The model's georeference revisions, newest first: corrections and reverts, each with its
     author, time, offsets, the registration state it was made in and the values before it."""
+    access.model_for(platform, user, model_id)
     found = revisions.list_revisions(platform, model_id)
     return RevisionsPublic(data=[RevisionPublic(**r.to_json()) for r in found], count=len(found))
 
@@ -89,6 +92,7 @@ def create_georeference_correction(model_id: str, body: CorrectionCreate, platfo
                                    user: InspectorUser) -> RevisionCreatedPublic:
     """Move the model's georeference up by ``height_offset_m`` (and turn it by ``yaw_offset_deg``) as
     a new revision; everyone gets the corrected georeference once its job has run."""
+    access.model_for(platform, user, model_id, Role.INSPECTOR)
     try:
         rev, model, job = revisions.correct_georeference(
             platform, model_id, height_offset_m=body.height_offset_m, yaw_offset_deg=body.yaw_offset_deg,
@@ -104,6 +108,7 @@ def create_georeference_correction(model_id: str, body: CorrectionCreate, platfo
 def create_georeference_revert(model_id: str, number: int, body: RevertCreate, platform: PlatformDep,
                                user: ManagerUser) -> RevisionCreatedPublic:
     """Undo the correction in force (a manager): its previous georeference comes back, as a new revision."""
+    access.model_for(platform, user, model_id, Role.MANAGER)
     try:
         rev, model, job = revisions.revert_correction(platform, model_id, number, author=user.name,
                                                       expected_revision=body.expected_revision)

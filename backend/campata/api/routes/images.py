@@ -3,8 +3,11 @@ a photo (inspector); list photos by scene, inbox, element, time range and boundi
 photo's pose, placement, depicted elements and files (viewer).
 
 A photo for which no scene can be chosen (no ``scene_id`` sent, and no position or no model within
-200 m of it) is stored anyway, as "unregistered", in the platform-wide inbox: its ``scene_id`` is
-null and ``GET /api/images?inbox=true`` lists it until ``PATCH /api/images/{id}`` puts it in a scene."""
+200 m of it in a scene the uploader adds photos to) is stored anyway, as "unregistered", in the
+inbox: its ``scene_id`` is null and ``GET /api/images?inbox=true`` lists it (to its uploader and the
+platform admins) until ``PATCH /api/images/{id}`` puts it in a scene. Every other photo is read by
+the members of its scene's organisation and changed by its inspectors and managers
+(:mod:`campata.services.access`)."""
 
 from __future__ import annotations
 
@@ -20,6 +23,9 @@ from pydantic import BaseModel, Field
 
 from campata.api.deps import InspectorUser, PlatformDep, ViewerUser
 from campata.api.forms import upload_form
+from campata.auth.roles import Role
+from campata.auth.store import User
+from campata.services import access
 from campata.services import images as image_service
 from campata.images.placement import PlacementError
 from campata.index.images import ClaimTimeoutError, ImageRecord
@@ -153,6 +159,13 @@ async def create_image(request: Request, response: Response, platform: PlatformD
     except InvalidUploadError as exc:
         return _rejected(ImageRejectedError(str(exc)))
     scene_id = (received.fields.get("scene_id") or "").strip() or None
+    try:
+        if scene_id is not None:
+            access.scene_for(platform, user, scene_id, Role.INSPECTOR)
+        choosable = access.scene_ids_with(platform, user, Role.INSPECTOR)
+    except BaseException:
+        received.discard()
+        raise
 
     def ingest() -> image_service.IngestOutcome:
         try:
@@ -160,7 +173,8 @@ async def create_image(request: Request, response: Response, platform: PlatformD
         finally:
             received.discard()
         return image_service.ingest_image(platform, data, filename=received.filename or "photo.jpg",
-                                          scene_id=scene_id, author=user.name, sha256=received.sha256)
+                                          scene_id=scene_id, author=user.name, sha256=received.sha256,
+                                          choosable_scenes=choosable)
 
     try:
         async with _ingest_slots(request.app):
@@ -169,6 +183,10 @@ async def create_image(request: Request, response: Response, platform: PlatformD
         return _rejected(exc)
     except ClaimTimeoutError as exc:
         return JSONResponse({"detail": str(exc)}, status_code=503, headers={"Retry-After": "5"})
+    if not outcome.created and not access.may_read_upload(platform, user, outcome.record.scene_id,
+                                                         outcome.record.author):
+        return JSONResponse({"detail": "this photo is stored already, where you cannot see it; nothing was stored"},
+                            status_code=status.HTTP_409_CONFLICT)
     if not outcome.created:
         response.status_code = status.HTTP_200_OK
     response.headers["Location"] = f"/api/images/{outcome.record.sha256}"
@@ -233,14 +251,32 @@ def read_images(
         platform, scene_id=scene_id, inbox=inbox, global_id=element, model_id=model_id,
         time_from_epoch=start, time_to_epoch=end, bbox=box, status=status_,
         limit=limit, offset=offset, oldest_first=order == "oldest",
+        organisations=access.readable_organisations(user), inbox_author=user.name,
     )
     return ImagesPublic(data=[ImagePublic(**_public(platform, r, full=False, depicts=depicts)) for r in records],
                         count=total)
 
 
+def _readable_image(platform, user: User, image_id: str) -> ImageRecord:
+    """The photo, when the caller reads it (:func:`campata.services.access.may_read_upload`), else 404."""
+    rec = image_service.get_image(platform, image_id)
+    if not access.may_read_upload(platform, user, rec.scene_id, rec.author):
+        raise image_service.ImageNotFoundError(image_id)
+    return rec
+
+
+def _changeable_image(platform, user: User, image_id: str) -> ImageRecord:
+    """The photo, when the caller may move or delete it: 404 when they cannot even read it, 403 when
+    they read it only."""
+    rec = _readable_image(platform, user, image_id)
+    if not access.may_change_upload(platform, user, rec.scene_id, rec.author):
+        raise access.OrganisationRoleError("changing this photo needs the inspector role in its scene's organisation")
+    return rec
+
+
 @router.get("/{image_id}")
 def read_image(image_id: str, platform: PlatformDep, user: ViewerUser) -> ImagePublic:
-    return ImagePublic(**_public(platform, image_service.get_image(platform, image_id)))
+    return ImagePublic(**_public(platform, _readable_image(platform, user, image_id)))
 
 
 @router.get("/{image_id}/placement")
@@ -250,7 +286,7 @@ def read_image_placement(
     user: ViewerUser,
     distance_m: Annotated[float, Query(gt=0, le=10_000, description="Quad distance along the optical axis.")] = 5.0,
 ) -> dict:
-    rec = image_service.get_image(platform, image_id)
+    rec = _readable_image(platform, user, image_id)
     try:
         placed = image_service.placement_at(platform, rec, distance_m)
     except PlacementError as exc:
@@ -263,7 +299,7 @@ def read_image_placement(
 @router.get("/{image_id}/file/{kind}", response_class=StreamingResponse,
             responses={200: {"content": {"image/jpeg": {}}}})
 def read_image_file(image_id: str, kind: FileKind, platform: PlatformDep, user: ViewerUser) -> StreamingResponse:
-    rec = image_service.get_image(platform, image_id)
+    rec = _readable_image(platform, user, image_id)
     stream = platform.lake.open(image_service.file_key(rec, kind))
     headers = {"Cache-Control": "private, max-age=31536000, immutable"}
     if kind == "original":
@@ -281,11 +317,15 @@ def move_image(image_id: str, body: ImageMove, platform: PlatformDep, user: Insp
     (``scene_id`` null). Its placement and element links are computed again for the georeferenced
     models of the new scene within 200 m, and its status follows: registered when it has a position
     and a scene. All-or-nothing across the graph and the index."""
+    _changeable_image(platform, user, image_id)
+    if body.scene_id is not None:
+        access.scene_for(platform, user, body.scene_id, Role.INSPECTOR)
     rec = image_service.move_image(platform, image_id, body.scene_id)
     return ImagePublic(**_public(platform, rec))
 
 
 @router.delete("/{image_id}", status_code=status.HTTP_204_NO_CONTENT)
 def delete_image(image_id: str, platform: PlatformDep, user: InspectorUser) -> Response:
+    _changeable_image(platform, user, image_id)
     image_service.delete_image(platform, image_id)
     return Response(status_code=status.HTTP_204_NO_CONTENT)

@@ -10,7 +10,9 @@ from fastapi import APIRouter, Request
 from sse_starlette import EventSourceResponse
 
 from campata.api.deps import PlatformDep, ViewerUser
-from campata.services.errors import JobNotFoundError
+from campata.auth.store import User
+from campata.services import access
+from campata.services.errors import JobNotFoundError, ModelNotFoundError
 from campata.services.schemas import JobPublic
 
 router = APIRouter(prefix="/api/jobs", tags=["jobs"])
@@ -18,12 +20,23 @@ router = APIRouter(prefix="/api/jobs", tags=["jobs"])
 POLL_S = 0.25
 
 
+def _readable_job(platform, user: User, job_id: str):
+    """The job, when the caller reads its model's organisation (a job of no model: admins only)."""
+    job = platform.index.get_job(job_id)
+    if job is None or (job.model_id is None and not user.platform_admin):
+        raise JobNotFoundError(job_id)
+    if job.model_id is not None:
+        try:
+            access.check_model(platform, user, job.model_id)
+        except ModelNotFoundError:
+            if not user.platform_admin:
+                raise JobNotFoundError(job_id) from None
+    return job
+
+
 @router.get("/{job_id}")
 def read_job(job_id: str, platform: PlatformDep, user: ViewerUser) -> JobPublic:
-    job = platform.index.get_job(job_id)
-    if job is None:
-        raise JobNotFoundError(job_id)
-    return JobPublic.of(job)
+    return JobPublic.of(_readable_job(platform, user, job_id))
 
 
 @router.get("/{job_id}/events", response_class=EventSourceResponse,
@@ -32,8 +45,7 @@ def read_job(job_id: str, platform: PlatformDep, user: ViewerUser) -> JobPublic:
 async def read_job_events(job_id: str, request: Request, platform: PlatformDep, user: ViewerUser) -> EventSourceResponse:
     """Server-sent events (HTML Living Standard §9.2): an event ``progress`` each time the stage or
     percent changes, then ``done`` or ``failed``, each carrying the job as JSON; then the stream ends."""
-    if platform.index.get_job(job_id) is None:
-        raise JobNotFoundError(job_id)
+    _readable_job(platform, user, job_id)
 
     async def events() -> AsyncIterator[dict]:
         last = None

@@ -11,6 +11,8 @@ from fastapi.responses import StreamingResponse
 
 from campata.api.deps import InspectorUser, PlatformDep, ViewerUser
 from campata.api.encoding import negotiated_file
+from campata.auth.roles import Role
+from campata.services import access
 from campata.services import elements as element_service
 from campata.services import models as model_service
 from campata.services.elements import GLOBAL_ID_PATTERN
@@ -38,15 +40,15 @@ def read_nearby_models(
     radius_m: Annotated[float, Query(gt=0, le=100_000, description="Search radius in metres.")] = S_MAX_M,
     limit: Annotated[int, Query(ge=1, le=1000)] = 100,
 ) -> NearbyModelsPublic:
-    """Models whose WGS-84 extent lies within ``radius_m`` of the point, across all scenes, nearest
-    first, each with the geodesic distance from the point to its extent (0 inside)."""
-    found = model_service.nearby_models(platform, lat, lon, radius_m, limit)
+    """Models whose WGS-84 extent lies within ``radius_m`` of the point, across the scenes the caller
+    reads, nearest first, each with the geodesic distance from the point to its extent (0 inside)."""
+    found = model_service.nearby_models(platform, lat, lon, radius_m, limit, access.readable_scene_ids(platform, user))
     return NearbyModelsPublic(data=[NearbyModelPublic.of(n) for n in found], count=len(found), radius_m=radius_m)
 
 
 @router.get("/{model_id}")
 def read_model(model_id: str, platform: PlatformDep, user: ViewerUser) -> ModelPublic:
-    model = model_service.get_model(platform, model_id)
+    model = access.model_for(platform, user, model_id)
     return ModelPublic.of(model, model_service.model_footprints(platform, [model]).get(model.id))
 
 
@@ -60,7 +62,7 @@ def read_model_ifc(model_id: str, request: Request, platform: PlatformDep, user:
     Compressed on the fly (``Content-Encoding: gzip``) when the request accepts gzip; the entity
     tag is the file's SHA-256 (weak for the compressed form), and ``If-None-Match`` with it
     answers 304."""
-    model = model_service.get_model(platform, model_id)
+    model = access.model_for(platform, user, model_id)
     ascii_name = model.filename.encode("ascii", "replace").decode().replace("?", "_").replace('"', "_")
     disposition = f"attachment; filename=\"{ascii_name}\"; filename*=UTF-8''{quote(model.filename)}"
 
@@ -83,6 +85,7 @@ def read_element(
     """One element of the model, as a picked element is shown: IFC class, name, description, tag,
     the zones that hold it, materials, property and quantity sets (values in SI units, with their
     units) from the knowledge graph, and its box in the model frame from the index."""
+    access.model_for(platform, user, model_id)
     return element_service.get_element(platform, model_id, global_id)
 
 
@@ -96,6 +99,7 @@ def update_model(model_id: str, body: ModelUpdate, response: Response, platform:
                  user: InspectorUser) -> ModelUpdatedPublic:
     """Rename the model and/or set its georeference (for a model without one, or to override it).
     A new georeference re-runs the georeference-dependent work as a job (202)."""
+    access.model_for(platform, user, model_id, Role.INSPECTOR)
     georef = None
     if body.georeference is not None:
         g = body.georeference
@@ -111,5 +115,6 @@ def update_model(model_id: str, body: ModelUpdate, response: Response, platform:
 @router.delete("/{model_id}", status_code=status.HTTP_204_NO_CONTENT)
 def delete_model(model_id: str, platform: PlatformDep, user: InspectorUser) -> Response:
     """Delete the model: its graph, its files and its index entries go together, or nothing goes."""
+    access.check_model(platform, user, model_id, Role.INSPECTOR)
     model_service.delete_model(platform, model_id)
     return Response(status_code=status.HTTP_204_NO_CONTENT)

@@ -45,9 +45,9 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, HTTPException, Query, Request, WebSocket, WebSocketDisconnect, status
 from pydantic import BaseModel, Field, ValidationError, field_validator
 
-from campata.auth.dependencies import InspectorUser, get_auth_store
+from campata.auth.dependencies import InspectorUser, websocket_user
 from campata.auth.roles import Role
-from campata.auth.store import InvalidTokenError, User
+from campata.auth.store import User
 from campata.config import Settings
 from campata.ntrip import (
     Caster,
@@ -252,11 +252,8 @@ async def _fail(websocket: WebSocket, code: str, message: str, close_code: int) 
 
 def _authenticate(websocket: WebSocket, token: str | None) -> User | str:
     """The user, or the error code to answer with."""
-    if not token:
-        return "unauthorized"
-    try:
-        user = get_auth_store(websocket).authenticate(token)  # type: ignore[arg-type]
-    except InvalidTokenError:
+    user = websocket_user(websocket, token)  # the offered token, else the page's session cookie
+    if user is None:
         return "unauthorized"
     return user if user.allows(Role.INSPECTOR) else "forbidden"
 

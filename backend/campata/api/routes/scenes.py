@@ -1,5 +1,7 @@
 """Scenes: create (manager), list and read (viewer), delete with their models (manager); the
-models of a scene, and uploading an IFC model into it (inspector)."""
+models of a scene, and uploading an IFC model into it (inspector). Each role is the caller's in the
+scene's organisation (:mod:`campata.services.access`): the scenes of other organisations are not
+listed and answer 404."""
 
 from __future__ import annotations
 
@@ -7,6 +9,8 @@ from fastapi import APIRouter, Request, Response, status
 
 from campata.api.deps import InspectorUser, ManagerUser, PlatformDep, ViewerUser
 from campata.api.forms import upload_form
+from campata.auth.roles import Role
+from campata.services import access
 from campata.services import models as model_service
 from campata.services import scenes as scene_service
 from campata.names import clean_text
@@ -38,7 +42,10 @@ _UPLOAD_FORM = upload_form(
 
 @router.post("", status_code=status.HTTP_201_CREATED)
 def create_scene(body: SceneCreate, platform: PlatformDep, user: ManagerUser) -> ScenePublic:
-    return ScenePublic.of(scene_service.create_scene(platform, body.name, body.description))
+    """A new scene in ``organisation`` (where the caller is a manager; by default the only one
+    where they are)."""
+    organisation = access.organisation_for_new_scene(user, body.organisation)
+    return ScenePublic.of(scene_service.create_scene(platform, body.name, body.description, organisation))
 
 
 @router.get("")
@@ -47,7 +54,7 @@ def read_scenes(platform: PlatformDep, user: ViewerUser) -> ScenesPublic:
     earliest and latest photos (the latest is the date of the latest inspection), the WGS-84 extent
     of its georeferenced models and each model's own extent (for the overview map). A fixed number
     of index queries whatever the number of scenes."""
-    scenes = scene_service.list_scenes(platform)
+    scenes = scene_service.list_scenes(platform, access.readable_organisations(user))
     summaries = scene_service.scene_summaries(platform)
     empty = scene_service.SceneSummary()
     return ScenesPublic(data=[ScenePublic.of(s, summaries.get(s.id, empty)) for s in scenes], count=len(scenes))
@@ -56,19 +63,21 @@ def read_scenes(platform: PlatformDep, user: ViewerUser) -> ScenesPublic:
 @router.get("/{scene_id}")
 def read_scene(scene_id: str, platform: PlatformDep, user: ViewerUser) -> ScenePublic:
     """One scene, summed up as in the scenes list."""
-    scene = scene_service.get_scene(platform, scene_id)
+    scene = access.scene_for(platform, user, scene_id)
     summary = scene_service.scene_summaries(platform, scene.id).get(scene.id, scene_service.SceneSummary())
     return ScenePublic.of(scene, summary)
 
 
 @router.delete("/{scene_id}", status_code=status.HTTP_204_NO_CONTENT)
 def delete_scene(scene_id: str, platform: PlatformDep, user: ManagerUser) -> Response:
+    access.scene_for(platform, user, scene_id, Role.MANAGER)
     scene_service.delete_scene(platform, scene_id)
     return Response(status_code=status.HTTP_204_NO_CONTENT)
 
 
 @router.get("/{scene_id}/models")
 def read_scene_models(scene_id: str, platform: PlatformDep, user: ViewerUser) -> ModelsPublic:
+    access.scene_for(platform, user, scene_id)
     models = model_service.list_models(platform, scene_id)
     footprints = model_service.model_footprints(platform, models)
     return ModelsPublic(data=[ModelPublic.of(m, footprints.get(m.id)) for m in models], count=len(models))
@@ -114,7 +123,7 @@ async def create_model(scene_id: str, request: Request, response: Response, plat
     already holds the same file (same SHA-256)."""
     from starlette.concurrency import run_in_threadpool
 
-    scene_service.get_scene(platform, scene_id)
+    access.scene_for(platform, user, scene_id, Role.INSPECTOR)
     limit = platform.settings.max_ifc_upload_bytes
     declared = request.headers.get("content-length")
     if declared is not None and declared.isdigit() and int(declared) > limit + 64 * 1024:
