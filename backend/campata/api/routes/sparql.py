@@ -341,8 +341,9 @@ def requested_dataset(protocol: ProtocolRequest) -> Dataset | None:
 def readable_graphs(graph: GraphStore, user: User) -> set[str]:
     """The named graphs ``user`` may read: every graph of the store for a viewer and above (the
     role ladder of :mod:`campata.auth.roles`); the one place to narrow it per scene."""
-    del user  # every viewer reads every scene today
-    return set(graph.named_graphs())
+    from campata.services import access  # the organisations' scenes and their models
+
+    return access.readable_graphs(graph, user)
 
 
 def _check_readable(dataset: Dataset, graph: GraphStore, user: User) -> None:
