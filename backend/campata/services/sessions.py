@@ -123,10 +123,12 @@ def summarize(data: bytes) -> dict[str, Any]:
     }
 
 
-def _scene_at(platform: Platform, fix: tuple[float, float] | None) -> str | None:
+def _scene_at(platform: Platform, fix: tuple[float, float] | None, choosable: set[str] | None = None) -> str | None:
+    """The scene of the nearest model to the first fix, among ``choosable`` scenes (None: any)."""
     if fix is None:
         return None
-    near = platform.index.models_near(fix[0], fix[1], SCENE_RADIUS_M, limit=1)
+    near = [n for n in platform.index.models_near(fix[0], fix[1], SCENE_RADIUS_M)
+            if choosable is None or n.model.scene_id in choosable]
     return near[0].model.scene_id if near else None
 
 
@@ -163,8 +165,10 @@ def _triples(s: SessionSummary) -> list[str]:
     return t
 
 
-def create_session(platform: Platform, data: bytes, *, author: str) -> tuple[SessionSummary, bool]:
-    """Stores a session log; returns (summary, created). The same bytes again: (stored one, False)."""
+def create_session(platform: Platform, data: bytes, *, author: str,
+                   choosable_scenes: set[str] | None = None) -> tuple[SessionSummary, bool]:
+    """Stores a session log; returns (summary, created). The same bytes again: (stored one, False).
+    Its scene is that of the model nearest its first fix among ``choosable_scenes`` (None: any)."""
     session_id = hashlib.sha256(data).hexdigest()
     try:
         return get_session(platform, session_id), False
@@ -180,7 +184,7 @@ def create_session(platform: Platform, data: bytes, *, author: str) -> tuple[Ses
         device=meta.get("device") if isinstance(meta.get("device"), dict) else None,
         start_latitude_deg=info["first_fix"][0] if info["first_fix"] else None,
         start_longitude_deg=info["first_fix"][1] if info["first_fix"] else None,
-        scene_id=_scene_at(platform, info["first_fix"]),
+        scene_id=_scene_at(platform, info["first_fix"], choosable_scenes),
     )
     platform.lake.put_bytes(lake_key(session_id), data, "application/jsonl")
     try:
