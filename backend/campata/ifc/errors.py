@@ -11,6 +11,11 @@ class IfcParseError(IfcError):
     """The file is not an IFC-SPF file, or it is truncated or malformed."""
 
 
+class ValueTooLargeError(IfcError):
+    """A value of the model (a long text, an embedded image or blob) is larger than the graph store
+    reads as one statement; the message names the element, the property and the size."""
+
+
 class UnsupportedSchemaError(IfcError):
     """The file declares a schema this platform cannot read (the message names it)."""
 

@@ -21,6 +21,7 @@ import re
 from pathlib import Path
 from types import TracebackType
 
+from campata.ifc.errors import ValueTooLargeError
 from campata.vocab import XSD
 
 XSD_STRING = XSD + "string"
@@ -36,6 +37,15 @@ _IRI_TABLE = str.maketrans(_IRI_FORBIDDEN)
 # Grammar [9] STRING_LITERAL_QUOTE: ", \, LF and CR must be escaped (ECHAR).
 _LIT_TABLE = str.maketrans({"\\": "\\\\", '"': '\\"', "\n": "\\n", "\r": "\\r"})
 
+
+MAX_STATEMENT_BYTES = 16 * 1024 * 1024
+"""The longest statement the graph store's N-Triples parser reads, in UTF-8 bytes from the start of
+the subject to the end of the object: Oxigraph's lexer keeps a statement's terms in one buffer of
+16 MiB (pyoxigraph 0.5 ``bulk_load`` and ``oxigraph serve`` alike: "Reached the buffer maximal size
+of 16777216"). A longer one would fail the whole load, so the writer refuses it with its name."""
+_CHARS_SURELY_SHORT = MAX_STATEMENT_BYTES // 4 - 2
+"""Statements of at most this many characters are shorter than the limit (UTF-8 takes at most 4
+bytes a character): only longer ones are encoded to be measured."""
 
 _IRI_NEEDS_ESCAPE = re.compile(r'[\x00-\x20<>"{}|^`\\]').search
 _LIT_NEEDS_ESCAPE = re.compile(r'[\\"\n\r]').search
@@ -84,6 +94,16 @@ def literal(value: object, datatype: str | None = None) -> str:
     return text + "^^<" + datatype + ">"
 
 
+def _check_statement_size(s: str, p: str, o: str) -> None:
+    size = len(f"{s} {p} {o}".encode())
+    if size > MAX_STATEMENT_BYTES:
+        mib = 1024 * 1024
+        raise ValueTooLargeError(
+            f"a value of {size / mib:.1f} MiB ({p} of {s[:200]}) is larger than the {MAX_STATEMENT_BYTES // mib} MiB"
+            " the graph store reads as one statement; shorten or remove that value (a long text, an embedded"
+            " image) and upload the model again")
+
+
 class NTriplesWriter:
     """Writes triples to ``path`` through a partial file renamed into place on commit."""
 
@@ -98,7 +118,10 @@ class NTriplesWriter:
         self._committed = False
 
     def add(self, s: str, p: str, o: str) -> None:
-        """One triple of already formatted terms."""
+        """One triple of already formatted terms; raises ValueTooLargeError for a statement longer
+        than the graph store reads (:data:`MAX_STATEMENT_BYTES`)."""
+        if len(s) + len(p) + len(o) > _CHARS_SURELY_SHORT:
+            _check_statement_size(s, p, o)
         self._buf.append(f"{s} {p} {o} .\n")
         if len(self._buf) >= self.CHUNK_LINES:
             self._flush()

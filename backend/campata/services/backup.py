@@ -217,7 +217,7 @@ def restore(platform: Platform, directory: Path) -> RestoreReport:
         target.close()
         source.close()
     for g in manifest.graphs:
-        platform.graph.replace_graph(g["iri"], directory / g["file"], RdfFormat.NTRIPLES)
+        _load_graph(platform, g["iri"], directory / g["file"])
     for o in manifest.objects:
         platform.lake.put_file(o["key"], directory / "lake" / o["key"], o["content_type"])
     settled = []
@@ -227,6 +227,33 @@ def restore(platform: Platform, directory: Path) -> RestoreReport:
     if not report.clean:
         settled += fsck.repair(platform, report)
     return RestoreReport(manifest, settled)
+
+
+def _load_graph(platform: Platform, graph_iri: str, dump: Path) -> None:
+    """Load a graph's dump into the empty graph ``graph_iri``. Statements longer than the stores'
+    N-Triples loader reads (:data:`~campata.ifc2rdf.ntriples.MAX_STATEMENT_BYTES`; a value stored
+    through SPARQL Update, whose parser has no such bound, can be) go in by SPARQL Update, the rest
+    by the loader. A graph with blank nodes in such a statement is not expected: the platform
+    writes none into its graphs."""
+    from campata.ifc2rdf.ntriples import MAX_STATEMENT_BYTES
+    from campata.terms import iri
+
+    with open(dump, "rb") as f:
+        long_lines = [line for line in f if len(line) > MAX_STATEMENT_BYTES]
+    if not long_lines:
+        platform.graph.replace_graph(graph_iri, dump, RdfFormat.NTRIPLES)
+        return
+    short = platform.tmp_dir / f"{dump.name}.short.nt"
+    try:
+        with open(dump, "rb") as src, open(short, "wb") as dst:
+            for line in src:
+                if len(line) <= MAX_STATEMENT_BYTES:
+                    dst.write(line)
+        platform.graph.replace_graph(graph_iri, short, RdfFormat.NTRIPLES)
+    finally:
+        short.unlink(missing_ok=True)
+    for line in long_lines:
+        platform.graph.update(f"INSERT DATA {{ GRAPH {iri(graph_iri)} {{ {line.decode('utf-8')} }} }}")
 
 
 def remove_incomplete(directory: Path) -> None:

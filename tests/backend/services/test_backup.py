@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from campata import vocab
 from campata.services import backup as backup_service
 from campata.services import fsck
 from campata.services import models as model_service
@@ -116,6 +117,36 @@ def test_backup_online_and_restore_into_fresh_stores(any_platform, request, make
         assert restored["photos"][sha] == source["photos"][sha]
         assert restored["objects"][source["photos"][sha].original_key] == source["objects"][source["photos"][sha].original_key]
     assert restored["models"] == source["models"]
+
+
+def test_a_statement_longer_than_the_graph_stores_rdf_parser_reads_is_restored(any_platform, request, make_platform,
+                                                                                 fresh_stores, tmp_path: Path) -> None:
+    """A session log whose meta line names a 17 MiB device record: stored by SPARQL Update, whose
+    parser has no bound, but longer than the 16 MiB statement the stores' N-Triples loader reads
+    (it failed the restore with "Reached the buffer maximal size"). The restore loads it whole."""
+    import json
+
+    from campata.services import sessions
+
+    kind = request.node.callspec.params["any_platform"]
+    p = any_platform
+    device = {"userAgent": "u" * (17 * 1024 * 1024)}
+    meta = {"type": "meta", "format": "campata-session", "version": 1, "source": "device", "device": device}
+    log = (json.dumps(meta) + "\n" + json.dumps({"type": "xr", "t": 1.0}) + "\n").encode()
+    stored, _ = sessions.create_session(p, log, author="ines")
+    assert stored.device == device
+    ingest_image(p, _photo(1), filename="p.jpg")
+    backup_service.backup(p, tmp_path / "b")
+    source = snapshot(p, tmp_path / "source-dump")
+    graph, lake = fresh_stores(kind, "restored")
+    target = make_platform(graph, lake, start_jobs=False, data_dir=tmp_path / "restored" / "data")
+    backup_service.restore(target, tmp_path / "b")
+    assert snapshot(target, tmp_path / "restored-dump") == source
+    # measured in the store: the remote store's client cannot parse a query answer holding it
+    rows = target.graph.select(f"SELECT (STRLEN(STR(?d)) AS ?n) WHERE {{ GRAPH <{sessions.SESSIONS_GRAPH}> {{"
+                               f" <{sessions.session_iri(stored.id)}> <{vocab.CAMPATA}device> ?d }} }}")
+    assert [int(r["n"]) for r in rows] == [len(json.dumps(device, sort_keys=True))]
+    assert fsck.check(target).clean
 
 
 def test_a_damaged_backup_or_a_platform_that_is_not_empty_is_refused(platform, tmp_path: Path) -> None:

@@ -412,3 +412,47 @@ def test_a_separate_parser_process_runs_the_jobs_the_scenes_service_queues(
         parser_side.close()
         scenes_side.jobs.stop()
         scenes_side.index.close()
+
+
+def _house_with_notes(path: Path, shared_data: Path, notes_bytes: int) -> Path:
+    """The house sample with a text property of ``notes_bytes`` characters on its first wall."""
+    import ifcopenshell
+    import ifcopenshell.api
+
+    f = ifcopenshell.open(str(shared_data / HOUSE_SAMPLE))
+    pset = ifcopenshell.api.run("pset.add_pset", f, product=f.by_type("IfcWall")[0], name="Pset_Inspection")
+    ifcopenshell.api.run("pset.edit_pset", f, pset=pset, properties={"Notes": "n" * notes_bytes})
+    f.write(str(path))
+    return path
+
+
+def test_a_value_larger_than_the_graph_store_reads_fails_the_job_saying_so(
+    any_platform: Platform, shared_data: Path, tmp_path: Path
+) -> None:
+    """A 17 MiB text property: over the 16 MiB the graph store's parser reads as one statement.
+    The job fails naming the value, its size and the limit (it used to fail as "internal error"
+    when the store's bulk load ran out of buffer); nothing of the model stays in the graph."""
+    p = any_platform
+    scene = scene_service.create_scene(p, "s")
+    big = _house_with_notes(tmp_path / "house-notes.ifc", shared_data, 17 * 1024 * 1024)
+    model, _ = model_service.import_file(p, scene.id, spool(p, big))
+    job = p.jobs.wait(model.job_id, timeout_s=300)
+    assert job.status == "failed"
+    assert "a value of 17.0 MiB" in job.message and "larger than the 16 MiB the graph store reads" in job.message
+    assert ":Notes>" in job.message, job.message  # the property's node
+    assert "internal error" not in job.message
+    assert p.index.get_model(model.id).message == job.message
+    assert vocab.model_iri(model.id) not in p.graph.named_graphs()
+
+
+def test_a_value_just_under_the_graph_store_limit_is_stored_whole(
+    any_platform: Platform, shared_data: Path, tmp_path: Path
+) -> None:
+    p = any_platform
+    scene = scene_service.create_scene(p, "s")
+    size = 16 * 1024 * 1024 - 4096
+    model, _ = _import(p, _house_with_notes(tmp_path / "house-notes.ifc", shared_data, size), scene.id)
+    assert p.jobs.wait(model.job_id, timeout_s=300).status == "done"
+    rows = p.graph.select(f"SELECT (STRLEN(?v) AS ?n) WHERE {{ GRAPH <{vocab.model_iri(model.id)}> {{ ?s ?p ?v"
+                          f" FILTER(isLiteral(?v) && STRLEN(?v) > 1000000) }} }}")
+    assert rows and {int(r["n"]) for r in rows} == {size}  # the value at each property level
