@@ -1,14 +1,26 @@
-"""The access policy on the real platform app: reads need viewer, model and image writes inspector,
-scene creation and deletion manager, users admin.
+"""The access policy on the real platform app: the role x route x organisation matrix.
+
+Reads need the viewer role, model, image and finding writes inspector, scene creation and deletion
+manager, each in the organisation the data belongs to; organisations, users and backups need a
+platform admin; a person's own account needs only to be signed in.
 
 Every route of every service is checked twice: statically (the role its dependencies require) and
-over HTTP with a token of each role, so a route added without the right alias fails here.
+over HTTP, on a platform holding the demo viaduct in the default organisation and a scene of
+another, by every caller there is: no token, a malformed, an expired and a revoked token, a member
+of no organisation, a viewer, inspector and manager of the data's organisation, a manager of
+another organisation, a platform admin, and a manager signed in with the session cookie (with and
+without the CSRF header). Each answer is asserted to be exactly the one the policy gives: allowed
+(anything but 401, 403, 404), 401, 403, or 404 (another organisation's data is not seen to exist).
 """
 
 from __future__ import annotations
 
 import re
+import shutil
+import time
 from collections.abc import Iterator
+from dataclasses import dataclass
+from datetime import timedelta
 from importlib import import_module
 from pathlib import Path
 
@@ -17,15 +29,24 @@ from fastapi.dependencies.models import Dependant
 from fastapi.routing import APIRoute
 from fastapi.testclient import TestClient
 
-from campata.auth import Role
+from campata.auth import AuthStore, Role
+from campata.auth.dependencies import CSRF_HEADER, SESSION_COOKIE
 from campata.auth.testing import bearer, create_user_with_token
 from campata.config import Settings
 from campata.main import SERVICE_ROUTERS, create_app
 
-PUBLIC = {("GET", "/api/health"), ("GET", "/api/client-settings")}
+from tests.backend.api.test_sessions import session_log
+from tests.backend.images.conftest import demo_template, posed_jpeg  # noqa: F401 - fixture
+from tests.backend.services.helpers import viaduct_ifc  # noqa: F401 - fixture
+
+PUBLIC = {("GET", "/api/health"), ("GET", "/api/client-settings"), ("POST", "/api/auth/session")}
 """Routes that answer without a token (load balancers and container health checks; the basemap the
-pages draw before sign-in), besides the browser client's files: a browser loads the pages before it
-has a token, and they hold no data."""
+pages draw before sign-in; signing in), besides the browser client's files: a browser loads the
+pages before it has a token, and they hold no data."""
+
+SIGNED_IN = "signed in"
+OWN_ACCOUNT = {("GET", "/api/users/me"), ("DELETE", "/api/auth/session"), ("POST", "/api/auth/password")}
+"""A person's own account: any signed-in user, a member of no organisation too."""
 
 CLIENT_MODULE = "campata.api.routes.client"
 CLIENT_PATHS = {route.path for route in import_module(CLIENT_MODULE).router.routes}
@@ -40,6 +61,9 @@ departure from the policy still fails: a caster's source table, which reaches ou
 host, is for the inspectors who pick a mountpoint; a backup, which copies everything (users and
 tokens included) into a folder of the server's machine, is for admins; undoing a correction an
 inspector made in the field is a manager's decision."""
+
+OBJECT_PARAMS = ("{scene_id}", "{model_id}", "{job_id}", "{image_id}", "{session_id}")
+"""A route naming one of these answers over that object's organisation: 404 to the others."""
 
 
 def _routes() -> list[tuple[str, APIRoute]]:
@@ -56,14 +80,16 @@ def _routes() -> list[tuple[str, APIRoute]]:
 ROUTES = _routes()
 
 
-def required_by_policy(method: str, path: str) -> Role | None:
-    """The role the access policy (issue 2, item 9) asks for ``method path``."""
+def required_by_policy(method: str, path: str) -> Role | str | None:
+    """The role the access policy asks for ``method path`` (None: public; SIGNED_IN: any user)."""
     if (method, path) in PUBLIC or (method == "GET" and path in CLIENT_PATHS):
         return None
+    if (method, path) in OWN_ACCOUNT:
+        return SIGNED_IN
     if (method, path) in STRICTER:
         return STRICTER[(method, path)]
-    if path.startswith("/api/users"):
-        return Role.VIEWER if path == "/api/users/me" else Role.ADMIN
+    if path.startswith(("/api/users", "/api/organisations")):
+        return Role.ADMIN
     if method == "GET" or path == "/sparql":  # a SPARQL POST is a read: the endpoint is read-only
         return Role.VIEWER
     if (method, path) in {("POST", "/api/scenes"), ("DELETE", "/api/scenes/{scene_id}")}:
@@ -71,14 +97,20 @@ def required_by_policy(method: str, path: str) -> Role | None:
     return Role.INSPECTOR  # model, image and finding writes
 
 
-def required_by_code(dependant: Dependant) -> Role | None:
-    """The highest role any dependency of the route requires (``require_role`` marks them)."""
+def required_by_code(dependant: Dependant) -> Role | str | None:
+    """The highest role any dependency of the route requires (``require_role`` marks them; a
+    dependency marked ``signed_in_only`` asks for a user without a role)."""
     roles = [dependant.call.required_role] if hasattr(dependant.call, "required_role") else []
+    signed_in = getattr(dependant.call, "signed_in_only", False)
     for sub in dependant.dependencies:
         found = required_by_code(sub)
-        if found is not None:
+        if found == SIGNED_IN:
+            signed_in = True
+        elif found is not None:
             roles.append(found)
-    return max(roles, key=lambda role: role.rank) if roles else None
+    if roles:
+        return max(roles, key=lambda role: role.rank)
+    return SIGNED_IN if signed_in else None
 
 
 def test_the_client_files_are_only_read():
@@ -91,7 +123,8 @@ def test_the_platform_has_the_routes_this_policy_is_about():
     assert {("POST", "/api/scenes"), ("DELETE", "/api/scenes/{scene_id}"), ("GET", "/api/scenes")} <= paths
     assert ("POST", "/api/scenes/{scene_id}/models") in paths
     assert ("GET", "/sparql") in paths and ("POST", "/sparql") in paths
-    assert ("POST", "/api/users") in paths
+    assert ("POST", "/api/users") in paths and ("POST", "/api/organisations") in paths
+    assert PUBLIC | OWN_ACCOUNT <= paths | {("GET", p) for p in CLIENT_PATHS}
 
 
 @pytest.mark.parametrize(("method", "route"), ROUTES, ids=[f"{m} {r.path}" for m, r in ROUTES])
@@ -99,71 +132,230 @@ def test_every_route_requires_the_role_the_policy_gives_it(method: str, route: A
     assert required_by_code(route.dependant) == required_by_policy(method, route.path)
 
 
-# ---- over HTTP, on the app as `campata serve` runs it ---------------------------------------------
+# ---- the matrix over HTTP, on the app as `campata serve` runs it -----------------------------------
+
+INVALID = ("no token", "malformed token", "expired token", "revoked token")
+MEMBERS = {"viewer": Role.VIEWER, "inspector": Role.INSPECTOR, "manager": Role.MANAGER}
+ACTORS = (*INVALID, "no organisation", *MEMBERS, "other manager", "admin", "signed-in manager",
+          "signed-in manager without CSRF")
+
+
+def expected(actor: str, method: str, path: str) -> str:
+    """What the policy answers ``actor``: ``allowed``, ``401``, ``403`` or ``404``."""
+    policy = required_by_policy(method, path)
+    if policy is None:
+        return "allowed"
+    if actor in INVALID:
+        return "401"
+    if actor == "signed-in manager without CSRF" and method not in ("GET", "HEAD"):
+        return "403"
+    if policy == SIGNED_IN or actor == "admin":
+        return "allowed"
+    if policy is Role.ADMIN or actor == "no organisation":
+        return "403"
+    if actor == "other manager":
+        return "404" if any(p in path for p in OBJECT_PARAMS) else "allowed"
+    role = Role.MANAGER if actor.startswith("signed-in") else MEMBERS[actor]
+    return "allowed" if role.allows(policy) else "403"
+
+
+def answered(status: int) -> str:
+    return str(status) if status in (401, 403, 404) else "allowed"
+
+
+@dataclass
+class World:
+    client: TestClient
+    settings: Settings
+    headers: dict[str, dict[str, str]]
+    ids: dict[str, str]
+    ifc: Path
+    counter: int = 0
+
+    @property
+    def platform(self):
+        return self.client.app.state.platform
+
+    def fresh(self, kind: str):
+        """A new object of ``kind`` in the default organisation, for a call that removes one."""
+        self.counter += 1
+        n, inspector = self.counter, self.headers["inspector"]
+        auth: AuthStore = self.platform.auth
+        if kind == "scene":
+            return self.client.post("/api/scenes", json={"name": f"To delete {n}"},
+                                    headers=self.headers["manager"]).json()["id"]
+        if kind == "model":
+            scene = self.fresh("scene")
+            with open(self.ifc, "rb") as f:
+                answer = self.client.post(f"/api/scenes/{scene}/models", headers=inspector,
+                                          files={"file": ("viaduct.ifc", f, "application/octet-stream")})
+            assert answer.status_code == 202, answer.text
+            return answer.json()["id"]
+        if kind == "image":
+            g = self.ids["georeference"]
+            data = posed_jpeg(g["latitude_deg"], g["longitude_deg"], 20.0, {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}, seed=1000 + n)
+            answer = self.client.post("/api/images", headers=inspector, data={"scene_id": self.ids["scene_id"]},
+                                      files={"file": ("p.jpg", data, "image/jpeg")})
+            assert answer.status_code == 201, answer.text
+            return answer.json()["id"]
+        if kind == "user":
+            return auth.create_user(f"leaving-{n}", Role.VIEWER).name
+        if kind == "token":
+            return auth.create_token(self.ids["name"]).info.prefix
+        if kind == "organisation":
+            return auth.create_organisation(f"leaving-{n}", f"Leaving {n}").id
+        if kind == "session":
+            signed_in = auth.sign_in("cookie-manager", "a long enough passphrase", "testclient", _quiet)
+            return f"{SESSION_COOKIE}={signed_in.secret}", signed_in.csrf
+        raise KeyError(kind)
+
+
+class _Quiet:
+    def info(self, *args) -> None: ...
+    def warning(self, *args) -> None: ...
+
+
+_quiet = _Quiet()
 
 
 @pytest.fixture(scope="module")
-def platform(tmp_path_factory) -> Iterator[tuple[TestClient, dict[Role, dict[str, str]]]]:
-    data_dir: Path = tmp_path_factory.mktemp("platform") / "data"
-    settings = Settings(_env_file=None, data_dir=data_dir, secret_key="access-tests-secret")
-    headers = {role: bearer(create_user_with_token(settings, f"the-{role.value}", role)[1]) for role in Role}
+def world(demo_template, viaduct_ifc, tmp_path_factory) -> Iterator[World]:  # noqa: F811 - fixtures
+    template, info = demo_template
+    data_dir = tmp_path_factory.mktemp("matrix") / "data"
+    shutil.copytree(template, data_dir)
+    settings = Settings(_env_file=None, data_dir=data_dir, secret_key="an-images-test-pepper", jobs_isolated=False)
+    headers = {role: bearer(create_user_with_token(settings, role, role)[1]) for role in MEMBERS}
+    headers["admin"] = bearer(create_user_with_token(settings, "platform-admin", Role.ADMIN)[1])
+    store = AuthStore.open(settings)
+    try:
+        store.create_organisation("other", "Another organisation")
+        store.create_user("other-manager", Role.MANAGER, "other")
+        headers["other manager"] = bearer(store.create_token("other-manager").token)
+        store.create_user("nobody", Role.VIEWER)
+        store.remove_membership("nobody", "default")
+        headers["no organisation"] = bearer(store.create_token("nobody").token)
+        headers["no token"] = {}
+        headers["malformed token"] = bearer("cmp_" + "Q" * 12 + "_" + "W" * 43)
+        headers["expired token"] = bearer(store.create_token("manager", expires_in=timedelta(milliseconds=50)).token)
+        revoked = store.create_token("manager")
+        store.revoke_token(revoked.info.prefix)
+        headers["revoked token"] = bearer(revoked.token)
+        store.create_user("cookie-manager", Role.MANAGER)
+        store.set_password("cookie-manager", "a long enough passphrase")
+    finally:
+        store.close()
+    time.sleep(0.1)  # the expired token's 50 ms are over
     with TestClient(create_app(settings)) as client:
-        yield client, headers
+        w = World(client, settings, headers, dict(info, name="viewer"), viaduct_ifc)
+        session = w.fresh("session")
+        headers["signed-in manager"] = {"Cookie": session[0], CSRF_HEADER: session[1]}
+        headers["signed-in manager without CSRF"] = {"Cookie": session[0]}
+        w.ids["image_id"] = w.fresh("image")
+        uploaded = client.post("/api/sessions", content=session_log(info), headers={
+            **headers["inspector"], "Content-Type": "application/jsonl"})
+        assert uploaded.status_code == 201, uploaded.text
+        w.ids["session_id"] = uploaded.json()["id"]
+        w.ids["job_id"] = w.platform.index.get_model(info["model_id"]).job_id
+        w.ids["global_id"] = w.platform.index.element_boxes(info["model_id"]).global_ids[0]
+        other = client.post("/api/scenes", json={"name": "Elsewhere"}, headers=headers["other manager"])
+        assert other.status_code == 201 and other.json()["organisation"] == "other", other.text
+        w.ids["other_scene_id"] = other.json()["id"]
+        yield w
 
 
-def _url(path: str) -> str:
-    return re.sub(r"\{[^}]+\}", "no-such-id", path)
+REMOVES = {
+    ("DELETE", "/api/scenes/{scene_id}"): "scene",
+    ("DELETE", "/api/models/{model_id}"): "model",
+    ("DELETE", "/api/images/{image_id}"): "image",
+    ("DELETE", "/api/users/{name}"): "user",
+    ("DELETE", "/api/users/{name}/tokens/{prefix}"): "token",
+    ("DELETE", "/api/organisations/{organisation}"): "organisation",
+    ("DELETE", "/api/organisations/{organisation}/members/{name}"): "user",
+}
+"""Calls that remove what they name: a caller the policy lets through gets a fresh object, so the
+matrix leaves the world as it found it for the next caller."""
 
 
-def _call(client: TestClient, method: str, path: str, headers: dict[str, str]):
-    # No body: a route the caller may use answers 4xx for the missing input or unknown id
-    # (or 2xx), never 401/403; the token is checked before the body is read.
-    return client.request(method, _url(path), headers=headers)
-
-
-PROTECTED = [(m, r) for m, r in ROUTES if required_by_policy(m, r.path) is not None]
-
-
-@pytest.mark.parametrize(("method", "route"), PROTECTED, ids=[f"{m} {r.path}" for m, r in PROTECTED])
-def test_every_protected_route_answers_401_without_a_valid_token(platform, method: str, route: APIRoute):
-    client, _ = platform
-    missing = _call(client, method, route.path, {})
-    assert missing.status_code == 401
-    assert missing.headers["www-authenticate"].startswith('Bearer realm="campata"')
-    wrong = _call(client, method, route.path, bearer("cmp_" + "Q" * 12 + "_" + "W" * 43))
-    assert wrong.status_code == 401
-
-
-@pytest.mark.parametrize(("method", "route"), PROTECTED, ids=[f"{m} {r.path}" for m, r in PROTECTED])
-def test_each_role_is_refused_exactly_below_the_required_one(platform, method: str, route: APIRoute):
-    client, headers = platform
-    required = required_by_policy(method, route.path)
-    for role in Role:
-        status = _call(client, method, route.path, headers[role]).status_code
-        if role.allows(required):
-            assert status not in (401, 403), f"{role.value} refused ({status})"
+def _url(w: World, method: str, path: str, allowed: bool) -> str:
+    values = {"scene_id": w.ids["scene_id"], "model_id": w.ids["model_id"], "job_id": w.ids["job_id"],
+              "image_id": w.ids["image_id"], "session_id": w.ids["session_id"], "global_id": w.ids["global_id"],
+              "number": "1", "kind": "thumbnail", "name": "viewer", "organisation": "other",
+              "prefix": "no-such-prefix"}
+    kind = REMOVES.get((method, path))
+    if allowed and kind is not None:
+        if kind == "token":
+            values["prefix"] = w.fresh("token")
+        elif kind == "user":
+            values["name"] = w.fresh("user")
+            values["organisation"] = "default"
         else:
-            assert status == 403, f"{role.value} let through ({status})"
+            values[{"scene": "scene_id", "model": "model_id", "image": "image_id",
+                    "organisation": "organisation"}[kind]] = w.fresh(kind)
+    url = re.sub(r"\{([^}]+)\}", lambda m: values[m.group(1)], path)
+    assert "{" not in url, url
+    return url
 
 
-def test_a_manager_creates_and_deletes_a_scene_an_inspector_cannot(platform):
-    client, headers = platform
-    refused = client.post("/api/scenes", json={"name": "Ponte della Sanità"}, headers=headers[Role.INSPECTOR])
+MATRIX = [(m, r) for m, r in ROUTES if not (m == "GET" and r.path in CLIENT_PATHS)]
+
+
+@pytest.mark.parametrize(("method", "route"), MATRIX, ids=[f"{m} {r.path}" for m, r in MATRIX])
+def test_each_caller_gets_exactly_what_the_policy_allows(world: World, method: str, route: APIRoute):
+    got, wanted = {}, {}
+    for actor in ACTORS:
+        wanted[actor] = expected(actor, method, route.path)
+        headers = dict(world.headers[actor])
+        if (method, route.path) == ("DELETE", "/api/auth/session") and actor.startswith("signed-in"):
+            cookie, csrf = world.fresh("session")  # signing out must not end the matrix's own session
+            headers["Cookie"] = cookie
+            if CSRF_HEADER in headers:
+                headers[CSRF_HEADER] = csrf
+        # No body: a route the caller may use answers 4xx for the missing input (or 2xx), never
+        # 401/403/404; the token is checked before the body is read.
+        answer = world.client.request(method, _url(world, method, route.path, wanted[actor] == "allowed"),
+                                      headers=headers)
+        world.client.cookies.clear()  # each caller brings only its own credentials
+        got[actor] = answered(answer.status_code)
+        if got[actor] == "401":
+            assert answer.headers["www-authenticate"].startswith('Bearer realm="campata"')
+    assert got == wanted
+
+
+def test_a_cookie_without_its_csrf_token_reads_but_cannot_write(world: World):
+    headers = world.headers["signed-in manager without CSRF"]
+    assert world.client.get("/api/scenes", headers=headers).status_code == 200
+    refused = world.client.post("/api/scenes", json={"name": "By a forged form"}, headers=headers)
+    assert refused.status_code == 403 and CSRF_HEADER in refused.json()["detail"]
+    wrong = {**headers, CSRF_HEADER: "not-the-token-of-this-session-at-all-000000"}
+    assert world.client.post("/api/scenes", json={"name": "By a forged form"}, headers=wrong).status_code == 403
+    foreign = {**world.headers["signed-in manager"], "Origin": "https://evil.example"}
+    assert world.client.post("/api/scenes", json={"name": "By a forged form"}, headers=foreign).status_code == 403
+    assert world.platform.index.find_scene_by_name("By a forged form") is None
+
+
+def test_a_manager_creates_and_deletes_a_scene_an_inspector_cannot(world: World):
+    client, headers = world.client, world.headers
+    refused = client.post("/api/scenes", json={"name": "Ponte della Sanità"}, headers=headers["inspector"])
     assert refused.status_code == 403
-    created = client.post("/api/scenes", json={"name": "Ponte della Sanità"}, headers=headers[Role.MANAGER])
+    created = client.post("/api/scenes", json={"name": "Ponte della Sanità"}, headers=headers["manager"])
     assert created.status_code == 201, created.text
     scene_id = created.json()["id"]
-    assert client.get(f"/api/scenes/{scene_id}", headers=headers[Role.VIEWER]).status_code == 200
-    assert client.delete(f"/api/scenes/{scene_id}", headers=headers[Role.INSPECTOR]).status_code == 403
-    assert client.delete(f"/api/scenes/{scene_id}", headers=headers[Role.MANAGER]).status_code == 204
-    assert client.get(f"/api/scenes/{scene_id}", headers=headers[Role.VIEWER]).status_code == 404
+    assert created.json()["organisation"] == "default"
+    assert client.get(f"/api/scenes/{scene_id}", headers=headers["viewer"]).status_code == 200
+    assert client.get(f"/api/scenes/{scene_id}", headers=headers["other manager"]).status_code == 404
+    assert client.delete(f"/api/scenes/{scene_id}", headers=headers["inspector"]).status_code == 403
+    assert client.delete(f"/api/scenes/{scene_id}", headers=headers["other manager"]).status_code == 404
+    assert client.delete(f"/api/scenes/{scene_id}", headers=headers["manager"]).status_code == 204
+    assert client.get(f"/api/scenes/{scene_id}", headers=headers["viewer"]).status_code == 404
 
 
-def test_an_inspector_may_upload_to_a_scene_a_viewer_may_not(platform):
-    client, headers = platform
-    scene_id = client.post("/api/scenes", json={"name": "Upload access"}, headers=headers[Role.MANAGER]).json()["id"]
+def test_an_inspector_may_upload_to_a_scene_a_viewer_may_not(world: World):
+    client, headers = world.client, world.headers
+    scene_id = client.post("/api/scenes", json={"name": "Upload access"}, headers=headers["manager"]).json()["id"]
     files = {"file": ("not-a-model.ifc", b"this is not an IFC file", "application/octet-stream")}
-    refused = client.post(f"/api/scenes/{scene_id}/models", files=files, headers=headers[Role.VIEWER])
+    refused = client.post(f"/api/scenes/{scene_id}/models", files=files, headers=headers["viewer"])
     assert refused.status_code == 403
-    accepted_but_invalid = client.post(f"/api/scenes/{scene_id}/models", files=files, headers=headers[Role.INSPECTOR])
+    hidden = client.post(f"/api/scenes/{scene_id}/models", files=files, headers=headers["other manager"])
+    assert hidden.status_code == 404
+    accepted_but_invalid = client.post(f"/api/scenes/{scene_id}/models", files=files, headers=headers["inspector"])
     assert accepted_but_invalid.status_code == 422  # judged on its content, not refused for the role

@@ -10,7 +10,7 @@ from fastapi import APIRouter, status
 from fastapi.responses import JSONResponse
 from pydantic import BaseModel, Field
 
-from campata.api.deps import InspectorUser, ManagerUser, PlatformDep, ViewerUser
+from campata.api.deps import InspectorUser, ManagerUser, PlatformDep, ViewerUser, model_access
 from campata.auth.roles import Role
 from campata.services import access
 from campata.services import georef_revisions as revisions
@@ -87,12 +87,12 @@ def read_georeference_revisions(model_id: str, platform: PlatformDep, user: View
 
 
 @router.post("/{model_id}/georeference/corrections", status_code=status.HTTP_201_CREATED,
+             dependencies=[model_access(Role.INSPECTOR)],
              responses={409: {"description": "Another revision came first, the model is being processed, or it has no georeference."}})
 def create_georeference_correction(model_id: str, body: CorrectionCreate, platform: PlatformDep,
                                    user: InspectorUser) -> RevisionCreatedPublic:
     """Move the model's georeference up by ``height_offset_m`` (and turn it by ``yaw_offset_deg``) as
     a new revision; everyone gets the corrected georeference once its job has run."""
-    access.model_for(platform, user, model_id, Role.INSPECTOR)
     try:
         rev, model, job = revisions.correct_georeference(
             platform, model_id, height_offset_m=body.height_offset_m, yaw_offset_deg=body.yaw_offset_deg,
@@ -104,11 +104,11 @@ def create_georeference_correction(model_id: str, body: CorrectionCreate, platfo
 
 
 @router.post("/{model_id}/georeference/revisions/{number}/revert", status_code=status.HTTP_201_CREATED,
+             dependencies=[model_access(Role.MANAGER)],
              responses={409: {"description": "The revision is not the correction in force, or another came first."}})
 def create_georeference_revert(model_id: str, number: int, body: RevertCreate, platform: PlatformDep,
                                user: ManagerUser) -> RevisionCreatedPublic:
     """Undo the correction in force (a manager): its previous georeference comes back, as a new revision."""
-    access.model_for(platform, user, model_id, Role.MANAGER)
     try:
         rev, model, job = revisions.revert_correction(platform, model_id, number, author=user.name,
                                                       expected_revision=body.expected_revision)

@@ -16,7 +16,7 @@ import os
 from datetime import UTC, datetime
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Query, Request, Response, status
+from fastapi import APIRouter, Depends, Query, Request, Response, status
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse, StreamingResponse
 from pydantic import BaseModel, Field
@@ -307,8 +307,14 @@ def read_image_file(image_id: str, kind: FileKind, platform: PlatformDep, user: 
     return StreamingResponse(iter_stream(stream), media_type="image/jpeg", headers=headers)
 
 
+def _may_change_image(image_id: str, platform: PlatformDep, user: InspectorUser) -> None:
+    """Before the body is read: 404 for a photo the caller cannot see, 403 for one they only read."""
+    _changeable_image(platform, user, image_id)
+
+
 @router.patch(
     "/{image_id}",
+    dependencies=[Depends(_may_change_image)],
     responses={404: {"description": "No such photo, or no such scene."},
                503: {"description": "A store is unavailable; nothing changed, retry."}},
 )
@@ -317,7 +323,6 @@ def move_image(image_id: str, body: ImageMove, platform: PlatformDep, user: Insp
     (``scene_id`` null). Its placement and element links are computed again for the georeferenced
     models of the new scene within 200 m, and its status follows: registered when it has a position
     and a scene. All-or-nothing across the graph and the index."""
-    _changeable_image(platform, user, image_id)
     if body.scene_id is not None:
         access.scene_for(platform, user, body.scene_id, Role.INSPECTOR)
     rec = image_service.move_image(platform, image_id, body.scene_id)

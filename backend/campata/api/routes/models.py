@@ -9,7 +9,7 @@ from urllib.parse import quote
 from fastapi import APIRouter, Path, Query, Request, Response, status
 from fastapi.responses import StreamingResponse
 
-from campata.api.deps import InspectorUser, PlatformDep, ViewerUser
+from campata.api.deps import InspectorUser, PlatformDep, ViewerUser, model_access
 from campata.api.encoding import negotiated_file
 from campata.auth.roles import Role
 from campata.services import access
@@ -93,13 +93,12 @@ class ModelUpdatedPublic(ModelPublic):
     job: JobPublic | None = None
 
 
-@router.patch("/{model_id}", responses={202: {"model": ModelUpdatedPublic,
+@router.patch("/{model_id}", dependencies=[model_access(Role.INSPECTOR)], responses={202: {"model": ModelUpdatedPublic,
                                                "description": "A new georeference: re-processing queued."}})
 def update_model(model_id: str, body: ModelUpdate, response: Response, platform: PlatformDep,
                  user: InspectorUser) -> ModelUpdatedPublic:
     """Rename the model and/or set its georeference (for a model without one, or to override it).
     A new georeference re-runs the georeference-dependent work as a job (202)."""
-    access.model_for(platform, user, model_id, Role.INSPECTOR)
     georef = None
     if body.georeference is not None:
         g = body.georeference
