@@ -16,28 +16,17 @@ without the CSRF header). Each answer is asserted to be exactly the one the poli
 from __future__ import annotations
 
 import re
-import shutil
-import time
-from collections.abc import Iterator
-from dataclasses import dataclass
-from datetime import timedelta
 from importlib import import_module
-from pathlib import Path
 
 import pytest
 from fastapi.dependencies.models import Dependant
 from fastapi.routing import APIRoute
-from fastapi.testclient import TestClient
 
-from campata.auth import AuthStore, Role
-from campata.auth.dependencies import CSRF_HEADER, SESSION_COOKIE
-from campata.auth.testing import bearer, create_user_with_token
-from campata.config import Settings
-from campata.main import SERVICE_ROUTERS, create_app
+from campata.auth import Role
+from campata.auth.dependencies import CSRF_HEADER
+from campata.main import SERVICE_ROUTERS
 
-from tests.backend.api.test_sessions import session_log
-from tests.backend.images.conftest import demo_template, posed_jpeg  # noqa: F401 - fixture
-from tests.backend.services.helpers import viaduct_ifc  # noqa: F401 - fixture
+from tests.backend.auth.conftest import World
 
 PUBLIC = {("GET", "/api/health"), ("GET", "/api/client-settings"), ("POST", "/api/auth/session")}
 """Routes that answer without a token (load balancers and container health checks; the basemap the
@@ -138,6 +127,7 @@ INVALID = ("no token", "malformed token", "expired token", "revoked token")
 MEMBERS = {"viewer": Role.VIEWER, "inspector": Role.INSPECTOR, "manager": Role.MANAGER}
 ACTORS = (*INVALID, "no organisation", *MEMBERS, "other manager", "admin", "signed-in manager",
           "signed-in manager without CSRF")
+"""Every caller of the world (:class:`tests.backend.auth.conftest.World`)."""
 
 
 def expected(actor: str, method: str, path: str) -> str:
@@ -161,106 +151,6 @@ def expected(actor: str, method: str, path: str) -> str:
 
 def answered(status: int) -> str:
     return str(status) if status in (401, 403, 404) else "allowed"
-
-
-@dataclass
-class World:
-    client: TestClient
-    settings: Settings
-    headers: dict[str, dict[str, str]]
-    ids: dict[str, str]
-    ifc: Path
-    counter: int = 0
-
-    @property
-    def platform(self):
-        return self.client.app.state.platform
-
-    def fresh(self, kind: str):
-        """A new object of ``kind`` in the default organisation, for a call that removes one."""
-        self.counter += 1
-        n, inspector = self.counter, self.headers["inspector"]
-        auth: AuthStore = self.platform.auth
-        if kind == "scene":
-            return self.client.post("/api/scenes", json={"name": f"To delete {n}"},
-                                    headers=self.headers["manager"]).json()["id"]
-        if kind == "model":
-            scene = self.fresh("scene")
-            with open(self.ifc, "rb") as f:
-                answer = self.client.post(f"/api/scenes/{scene}/models", headers=inspector,
-                                          files={"file": ("viaduct.ifc", f, "application/octet-stream")})
-            assert answer.status_code == 202, answer.text
-            return answer.json()["id"]
-        if kind == "image":
-            g = self.ids["georeference"]
-            data = posed_jpeg(g["latitude_deg"], g["longitude_deg"], 20.0, {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}, seed=1000 + n)
-            answer = self.client.post("/api/images", headers=inspector, data={"scene_id": self.ids["scene_id"]},
-                                      files={"file": ("p.jpg", data, "image/jpeg")})
-            assert answer.status_code == 201, answer.text
-            return answer.json()["id"]
-        if kind == "user":
-            return auth.create_user(f"leaving-{n}", Role.VIEWER).name
-        if kind == "token":
-            return auth.create_token(self.ids["name"]).info.prefix
-        if kind == "organisation":
-            return auth.create_organisation(f"leaving-{n}", f"Leaving {n}").id
-        if kind == "session":
-            signed_in = auth.sign_in("cookie-manager", "a long enough passphrase", "testclient", _quiet)
-            return f"{SESSION_COOKIE}={signed_in.secret}", signed_in.csrf
-        raise KeyError(kind)
-
-
-class _Quiet:
-    def info(self, *args) -> None: ...
-    def warning(self, *args) -> None: ...
-
-
-_quiet = _Quiet()
-
-
-@pytest.fixture(scope="module")
-def world(demo_template, viaduct_ifc, tmp_path_factory) -> Iterator[World]:  # noqa: F811 - fixtures
-    template, info = demo_template
-    data_dir = tmp_path_factory.mktemp("matrix") / "data"
-    shutil.copytree(template, data_dir)
-    settings = Settings(_env_file=None, data_dir=data_dir, secret_key="an-images-test-pepper", jobs_isolated=False)
-    headers = {role: bearer(create_user_with_token(settings, role, role)[1]) for role in MEMBERS}
-    headers["admin"] = bearer(create_user_with_token(settings, "platform-admin", Role.ADMIN)[1])
-    store = AuthStore.open(settings)
-    try:
-        store.create_organisation("other", "Another organisation")
-        store.create_user("other-manager", Role.MANAGER, "other")
-        headers["other manager"] = bearer(store.create_token("other-manager").token)
-        store.create_user("nobody", Role.VIEWER)
-        store.remove_membership("nobody", "default")
-        headers["no organisation"] = bearer(store.create_token("nobody").token)
-        headers["no token"] = {}
-        headers["malformed token"] = bearer("cmp_" + "Q" * 12 + "_" + "W" * 43)
-        headers["expired token"] = bearer(store.create_token("manager", expires_in=timedelta(milliseconds=50)).token)
-        revoked = store.create_token("manager")
-        store.revoke_token(revoked.info.prefix)
-        headers["revoked token"] = bearer(revoked.token)
-        store.create_user("cookie-manager", Role.MANAGER)
-        store.set_password("cookie-manager", "a long enough passphrase")
-    finally:
-        store.close()
-    time.sleep(0.1)  # the expired token's 50 ms are over
-    with TestClient(create_app(settings)) as client:
-        w = World(client, settings, headers, dict(info, name="viewer"), viaduct_ifc)
-        session = w.fresh("session")
-        headers["signed-in manager"] = {"Cookie": session[0], CSRF_HEADER: session[1]}
-        headers["signed-in manager without CSRF"] = {"Cookie": session[0]}
-        w.ids["image_id"] = w.fresh("image")
-        uploaded = client.post("/api/sessions", content=session_log(info), headers={
-            **headers["inspector"], "Content-Type": "application/jsonl"})
-        assert uploaded.status_code == 201, uploaded.text
-        w.ids["session_id"] = uploaded.json()["id"]
-        w.ids["job_id"] = w.platform.index.get_model(info["model_id"]).job_id
-        w.ids["global_id"] = w.platform.index.element_boxes(info["model_id"]).global_ids[0]
-        other = client.post("/api/scenes", json={"name": "Elsewhere"}, headers=headers["other manager"])
-        assert other.status_code == 201 and other.json()["organisation"] == "other", other.text
-        w.ids["other_scene_id"] = other.json()["id"]
-        yield w
 
 
 REMOVES = {
