@@ -7,7 +7,7 @@
  */
 import { readFileSync, writeFileSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
-import { quaternionFromHpr } from '../src/imagepose/orientation.ts';
+import { normalizeQuaternion, quaternionFromHpr } from '../src/imagepose/orientation.ts';
 import { gpsImgDirectionHundredths, writePoseMetadata, type ImagePose } from '../src/imagepose/writer.ts';
 
 const dir = fileURLToPath(new URL('../../tests/vectors/image-pose/', import.meta.url));
@@ -125,6 +125,31 @@ const cases: Case[] = [
       "a drone camera's big-endian Exif (its zone-less DateTimeOriginal, exposure, thumbnail), ICC profile and drone-dji " +
       'XMP kept; the reader takes the Campata pose and the time zone from CaptureTime',
   },
+  {
+    name: 'rear-camera-calibrated-offset',
+    base: 'base.jpg',
+    hpr: { heading_deg: 101.5, pitch_deg: 8.25, roll_deg: 1.75 },
+    pose: {
+      latitudeDeg: 40.869255,
+      longitudeDeg: 14.257533,
+      altitudeMslM: 103.91,
+      altitudeEllipsoidM: 149.91,
+      intrinsics: { widthPx: 4000, heightPx: 3000, fxPx: 3105.5, fyPx: 3105.5, cxPx: 2001.25, cyPx: 1498.5 },
+      registrationMode: 'rtk',
+      positionUncertaintyM: 0.021,
+      verticalUncertaintyM: 0.034,
+      headingUncertaintyDeg: 0.15,
+      captureTimeMs: T0 + 7_500,
+      software: 'Campata AR',
+      cameraOffset: {
+        t_cameraInViewer_m: [0.0125, -0.034, 0.0045],
+        q_cameraToViewer: { x: 0.0015, y: -0.002, z: 0.0005, w: 0.99999638 },
+        source: 'calibrated',
+        uncertaintyM: 0.002,
+      },
+    },
+    note: "a photo from a camera beside the XR viewer (getUserMedia): the pose is the camera's, and the lever arm and turn from the viewer are stated with their source and uncertainty",
+  },
 ];
 
 const expected = {
@@ -176,6 +201,12 @@ for (const c of cases) {
       gps_altitude_ref: c.pose.altitudeMslM < 0 ? 1 : 0,
       image_size_px: [64, 48],
       intrinsics: c.pose.intrinsics,
+      camera_offset: c.pose.cameraOffset === undefined ? null : {
+        t_cameraInViewer_m: c.pose.cameraOffset.t_cameraInViewer_m,
+        q_cameraToViewer: normalizeQuaternion(c.pose.cameraOffset.q_cameraToViewer),
+        source: c.pose.cameraOffset.source,
+        uncertainty_m: c.pose.cameraOffset.uncertaintyM,
+      },
     },
   });
 }

@@ -27,7 +27,19 @@ A JPEG written by Campata's AR page carries, after SOI (and the JFIF APP0 when t
    PoseVersion, Latitude, Longitude, AltitudeMsl, CameraToEnuQx/Qy/Qz/Qw, ImageWidth, ImageHeight,
    either Fx/Fy/Cx/Cy or HfovDeg/VfovDeg, RegistrationMode, PositionUncertaintyM,
    HeadingUncertaintyDeg, CaptureTime. Optional: AltitudeEllipsoid, VerticalUncertaintyM,
-   TiltUncertaintyDeg.
+   TiltUncertaintyDeg, and the camera offset group below (all of it or none).
+
+Camera offset
+-------------
+The pose is the camera's. When the AR page's camera is not the XR viewer the registration tracks
+(a getUserMedia photo), the pose was had from the viewer's through T_cameraToViewer, stated as
+CameraInViewerX/Y/Z (the camera's origin in the viewer frame, metres: x right, y up, z backwards),
+CameraToViewerQx/Qy/Qz/Qw (camera axes -> viewer axes), CameraOffsetSource (:data:`CAMERA_OFFSET_SOURCES`)
+and CameraOffsetUncertaintyM (1-sigma of the camera's position about that offset, metres; it is not
+part of PositionUncertaintyM, which is the registration's). The viewer's pose is therefore
+``p_viewer = p_camera - R(q_cameraToEnu) R(q_cameraToViewer)^T t_cameraInViewer`` and
+``q_viewerToEnu = q_cameraToEnu * conj(q_cameraToViewer)``. A reader that turns the camera frame
+with the image (Exif Orientation, below) turns ``q_cameraToViewer`` with it.
 
 A camera's JPEG that has Exif and XMP of its own keeps them: the pose is merged in. Its TIFF
 structure stays byte for byte (in its own byte order) with new IFD0, Exif and GPS IFDs appended:
@@ -105,6 +117,15 @@ HEADING_UNCERTAINTY_DEG = "HeadingUncertaintyDeg"
 TILT_UNCERTAINTY_DEG = "TiltUncertaintyDeg"
 CAPTURE_TIME = "CaptureTime"
 """ISO 8601 UTC with milliseconds, e.g. 2026-12-14T10:21:07.250Z."""
+
+CAMERA_IN_VIEWER = ("CameraInViewerX", "CameraInViewerY", "CameraInViewerZ")
+"""t_cameraInViewer, metres in the XR viewer frame."""
+CAMERA_TO_VIEWER_Q = ("CameraToViewerQx", "CameraToViewerQy", "CameraToViewerQz", "CameraToViewerQw")
+CAMERA_OFFSET_SOURCE = "CameraOffsetSource"
+CAMERA_OFFSET_UNCERTAINTY_M = "CameraOffsetUncertaintyM"
+CAMERA_OFFSET_SOURCES = ("xr-camera", "assumed", "calibrated")
+"""xr-camera: the XR view's own camera image (zero offset by definition); assumed: a camera the
+runtime does not track, taken to sit where stated; calibrated: measured for the device."""
 
 REGISTRATION_MODES = ("rtk", "vio-only", "aligning", "gnss", "manual")
 

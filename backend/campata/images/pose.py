@@ -91,6 +91,19 @@ class Intrinsics:
 
 
 @dataclass(frozen=True)
+class CameraOffset:
+    """Where the camera sits on the XR viewer, T_cameraToViewer (:mod:`campata.images.format`,
+    "Camera offset"): the pose it belongs to is the camera's, this offset already applied."""
+
+    t_cameraInViewer_m: tuple[float, float, float]
+    q_cameraToViewer: Quaternion
+    source: Literal["xr-camera", "assumed", "calibrated"]
+    uncertainty_m: float
+    """1-sigma of the camera's position about ``t_cameraInViewer_m`` (not in the pose's position
+    uncertainty, which is the registration's)."""
+
+
+@dataclass(frozen=True)
 class CameraPose:
     """Geographic 6-DoF pose of the camera when the photo was taken."""
 
@@ -116,6 +129,8 @@ class CameraPose:
     """Height above the take-off point (drones)."""
     heading_reference: Literal["true", "magnetic-corrected"] | None = None
     magnetic_declination_deg: float | None = None
+    camera_offset: CameraOffset | None = None
+    """How the camera's pose was had from the XR viewer's (Campata photos that state it)."""
     notes: tuple[str, ...] = field(default_factory=tuple)
 
     def to_json(self) -> dict:

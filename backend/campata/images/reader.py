@@ -55,7 +55,7 @@ from campata.images.orientation import (
     quaternion_from_hpr,
     quaternion_from_matrix,
 )
-from campata.images.pose import UNKNOWN_TILT_UNCERTAINTY_DEG, CameraPose, ImageMetadata, Intrinsics
+from campata.images.pose import UNKNOWN_TILT_UNCERTAINTY_DEG, CameraOffset, CameraPose, ImageMetadata, Intrinsics
 from campata.images.xmp import (
     DJI_NS,
     EXIF_XMP_NS,
@@ -432,6 +432,7 @@ def _campata_pose(props: XmpProperties, gps: _Gps) -> CameraPose | None:
     if not isinstance(mode, str) or not mode:
         raise PoseInvalidError("Campata XMP must state its registration mode")
     return CameraPose(
+        camera_offset=_camera_offset(props),
         latitude_deg=lat,
         longitude_deg=lon,
         altitude_m=alt,
@@ -449,6 +450,31 @@ def _campata_pose(props: XmpProperties, gps: _Gps) -> CameraPose | None:
         roll_deg=roll,
         heading_reference="true",
     )
+
+
+def _camera_offset(props: XmpProperties) -> CameraOffset | None:
+    """The camera offset group of a Campata pose (all of it or none), else None."""
+    ns = fmt.CAMPATA_XMP_NS
+    names = (*fmt.CAMERA_IN_VIEWER, *fmt.CAMERA_TO_VIEWER_Q, fmt.CAMERA_OFFSET_SOURCE, fmt.CAMERA_OFFSET_UNCERTAINTY_M)
+    present = [name for name in names if (ns, name) in props]
+    if not present:
+        return None
+    if len(present) != len(names):
+        missing = ", ".join(name for name in names if name not in present)
+        raise PoseInvalidError(f"Campata XMP states a camera offset without {missing}")
+    t = tuple(_float(props, ns, name) for name in fmt.CAMERA_IN_VIEWER)
+    q_parts = [_float(props, ns, name) for name in fmt.CAMERA_TO_VIEWER_Q]
+    uncertainty = _float(props, ns, fmt.CAMERA_OFFSET_UNCERTAINTY_M)
+    source = props.get((ns, fmt.CAMERA_OFFSET_SOURCE))
+    if source not in fmt.CAMERA_OFFSET_SOURCES:
+        raise PoseInvalidError(f"Campata XMP camera offset source {source!r} is none of {', '.join(fmt.CAMERA_OFFSET_SOURCES)}")
+    if uncertainty is None or uncertainty < 0:
+        raise PoseInvalidError("Campata XMP must state a non-negative camera offset uncertainty")
+    try:
+        q = normalize_quaternion(dict(zip(("x", "y", "z", "w"), q_parts, strict=True)))
+    except OrientationError as exc:
+        raise PoseInvalidError(f"Campata XMP camera-to-viewer rotation: {exc}") from exc
+    return CameraOffset(t_cameraInViewer_m=t, q_cameraToViewer=q, source=source, uncertainty_m=uncertainty)
 
 
 def _gps_position_uncertainty(gps: _Gps, default_m: float) -> float:
@@ -668,8 +694,11 @@ def _pose_turned_upright(pose: CameraPose, orientation: int | None) -> CameraPos
         return pose
     r = matrix_from_quaternion(pose.q_cameraToEnu) @ _rz_deg(turn)
     heading, pitch, roll = hpr_from_matrix(r)
+    offset = pose.camera_offset
+    if offset is not None:  # the same camera frame, turned: the viewer's pose stays what it was
+        offset = replace(offset, q_cameraToViewer=quaternion_from_matrix(matrix_from_quaternion(offset.q_cameraToViewer) @ _rz_deg(turn)))
     return replace(pose, q_cameraToEnu=quaternion_from_matrix(r), heading_deg=heading, pitch_deg=pitch, roll_deg=roll,
-                   notes=pose.notes + (f"turned upright with the image (Exif Orientation {orientation})",))
+                   camera_offset=offset, notes=pose.notes + (f"turned upright with the image (Exif Orientation {orientation})",))
 
 
 def _rz_deg(deg: float) -> np.ndarray:

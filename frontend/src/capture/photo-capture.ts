@@ -11,10 +11,10 @@
  * Photos are taken one after the other: a shutter press while one is being encoded waits its turn.
  */
 
-import { intrinsicsFromProjection, type PinholeIntrinsics } from '../imagepose/index.ts';
+import { intrinsicsFromProjection, type CameraOffset, type PinholeIntrinsics } from '../imagepose/index.ts';
 import type { XrSession } from '../xr/xr-session.ts';
 import type { CaptureEncoder } from './encoder.ts';
-import { coverIntrinsics, imagePoseOf } from './photo-pose.ts';
+import { coverIntrinsics, imagePoseOf, REAR_CAMERA_OFFSET, XR_CAMERA_OFFSET } from './photo-pose.ts';
 import type { CapturePose, PoseHistory } from './pose-history.ts';
 import type { RearCamera } from './rear-camera.ts';
 import type { UploadQueue } from './upload-queue.ts';
@@ -72,12 +72,13 @@ export class PhotoCapture {
   private async takeOne(): Promise<CaptureResult> {
     const xr = this.parts.xr();
     if (!xr?.active) throw new Error('start AR first: a photo takes its pose from the AR session');
-    let bitmap: ImageBitmap, t_s: number, intrinsics: PinholeIntrinsics, source: CaptureResult['source'];
+    let bitmap: ImageBitmap, t_s: number, intrinsics: PinholeIntrinsics, source: CaptureResult['source'], offset: CameraOffset;
     const image = await xr.nextCameraImage();
     if (image) {
       ({ bitmap, t_s } = image);
       intrinsics = intrinsicsFromProjection(image.projection, image.width, image.height);
       source = 'xr-camera';
+      offset = XR_CAMERA_OFFSET;
     } else {
       const view = xr.viewProjection();
       if (!view) throw new Error('the AR view is not drawn yet');
@@ -85,11 +86,12 @@ export class PhotoCapture {
       ({ bitmap, t_s } = frame);
       intrinsics = coverIntrinsics(view.projection, view.width, view.height, bitmap.width, bitmap.height);
       source = 'rear-camera';
+      offset = REAR_CAMERA_OFFSET;
     }
     const { width, height } = bitmap;
     const lookup = this.parts.history.at(t_s);
     const captureTime_ms = performance.timeOrigin + t_s * 1000;
-    const encoded = await this.parts.encoder.encode(bitmap, lookup.pose ? imagePoseOf(lookup.pose, intrinsics, captureTime_ms) : null);
+    const encoded = await this.parts.encoder.encode(bitmap, lookup.pose ? imagePoseOf(lookup.pose, intrinsics, captureTime_ms, offset) : null);
     await this.parts.queue.add({ sha256: encoded.sha256, filename: photoFilename(captureTime_ms), blob: encoded.jpeg });
     return { sha256: encoded.sha256, t_s, source, pose: lookup.pose, why: lookup.why ?? null, width, height, encode_ms: encoded.encode_ms };
   }

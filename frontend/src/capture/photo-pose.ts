@@ -7,10 +7,30 @@
  * image comes from the rear camera that the AR view shows: the view is that camera's picture
  * scaled to cover the screen and centred (how AR runtimes fill a phone screen), so the focal length
  * in image pixels is the view's divided by that scale, and the principal point moves with it.
+ *
+ * Camera offset: the registration tracks the XR viewer. The raw camera image is the viewer's own
+ * (zero offset, exactly). A getUserMedia camera is one the runtime does not track: it is taken to
+ * sit at the viewer (the phone's rear camera that the AR session also uses), and the photo states
+ * that assumption with its uncertainty (imagepose/writer.ts CameraOffset).
  */
 
-import { intrinsicsFromProjection, type ImagePose, type PinholeIntrinsics } from '../imagepose/index.ts';
+import { enuToGeodetic } from '../geo/index.ts';
+import {
+  intrinsicsFromProjection, matrixFromQuaternion, multiplyQuaternions, type CameraOffset, type ImagePose, type PinholeIntrinsics,
+} from '../imagepose/index.ts';
 import type { CapturePose } from './pose-history.ts';
+
+const IDENTITY = { x: 0, y: 0, z: 0, w: 1 } as const;
+
+/** The XR view's own camera image: it belongs to the viewer pose exactly. */
+export const XR_CAMERA_OFFSET: CameraOffset = { t_cameraInViewer_m: [0, 0, 0], q_cameraToViewer: IDENTITY, source: 'xr-camera', uncertaintyM: 0 };
+
+/**
+ * A getUserMedia rear camera: taken to be the viewer. A phone's rear lenses sit within a few
+ * centimetres of each other, and getUserMedia may open another lens than the one the XR runtime
+ * tracks; 2 cm (1 sigma) states that.
+ */
+export const REAR_CAMERA_OFFSET: CameraOffset = { t_cameraInViewer_m: [0, 0, 0], q_cameraToViewer: IDENTITY, source: 'assumed', uncertaintyM: 0.02 };
 
 export const CAPTURE_SOFTWARE = 'Campata AR';
 
@@ -33,17 +53,30 @@ export function coverIntrinsics(projection: ArrayLike<number>, viewW: number, vi
 }
 
 /**
- * The pose writer's input for a photo: the camera is the XR viewer (a getUserMedia camera is taken
- * to sit at the viewer, the phone's own rear camera; no lever arm is applied).
- * `captureTimeMs` is Unix milliseconds (UTC).
+ * The pose writer's input for a photo: the camera's pose, the viewer's carried through `offset`
+ * (stated in the photo): p_camera = p_viewer + R(q_viewerToEnu) t_cameraInViewer (in ENU at the
+ * viewer), q_cameraToEnu = q_viewerToEnu * q_cameraToViewer. A zero lever arm leaves the position
+ * as it is. `captureTimeMs` is Unix milliseconds (UTC).
  */
-export function imagePoseOf(pose: CapturePose, intrinsics: PinholeIntrinsics, captureTimeMs: number): ImagePose {
+export function imagePoseOf(pose: CapturePose, intrinsics: PinholeIntrinsics, captureTimeMs: number, offset: CameraOffset): ImagePose {
+  let { lat, lon, alt, alt_ellipsoid } = pose;
+  const [tx, ty, tz] = offset.t_cameraInViewer_m;
+  if (tx !== 0 || ty !== 0 || tz !== 0) {
+    const r = matrixFromQuaternion(pose.q_viewerToEnu);
+    const d_enu = [0, 3, 6].map((i) => r[i]! * tx + r[i + 1]! * ty + r[i + 2]! * tz);
+    const at = enuToGeodetic({ lat_deg: lat, lon_deg: lon, h_ellipsoid_m: alt_ellipsoid }, d_enu);
+    lat = at.lat_deg;
+    lon = at.lon_deg;
+    alt += at.h_ellipsoid_m - alt_ellipsoid;
+    alt_ellipsoid = at.h_ellipsoid_m;
+  }
   const out: ImagePose = {
-    latitudeDeg: pose.lat,
-    longitudeDeg: pose.lon,
-    altitudeMslM: pose.alt,
-    altitudeEllipsoidM: pose.alt_ellipsoid,
-    q_cameraToEnu: pose.q_viewerToEnu,
+    latitudeDeg: lat,
+    longitudeDeg: lon,
+    altitudeMslM: alt,
+    altitudeEllipsoidM: alt_ellipsoid,
+    q_cameraToEnu: multiplyQuaternions(pose.q_viewerToEnu, offset.q_cameraToViewer),
+    cameraOffset: offset,
     intrinsics,
     registrationMode: pose.mode,
     positionUncertaintyM: pose.sigma_pos_m,

@@ -1,8 +1,9 @@
 import { describe, expect, it } from 'vitest';
 import type { RegistrationOutput } from '../registration/types.ts';
-import { intrinsicsFromProjection } from '../imagepose/index.ts';
+import { geodeticToEnu } from '../geo/index.ts';
+import { intrinsicsFromProjection, matrixFromQuaternion } from '../imagepose/index.ts';
 import { PoseHistory, slerp } from './pose-history.ts';
-import { coverIntrinsics, imagePoseOf } from './photo-pose.ts';
+import { coverIntrinsics, imagePoseOf, REAR_CAMERA_OFFSET } from './photo-pose.ts';
 
 const yawQuat = (deg: number) => ({ x: 0, y: 0, z: Math.sin((deg * Math.PI) / 360), w: Math.cos((deg * Math.PI) / 360) });
 
@@ -105,7 +106,36 @@ describe('coverIntrinsics', () => {
     const h = new PoseHistory();
     h.push(output(3, { mode: 'vio-only', sigma: 0.25, heading: 1.5 }));
     const k = coverIntrinsics(P, 412, 915, 640, 480);
-    const p = imagePoseOf(h.at(3).pose!, k, 1.8e12 + 0.4);
+    const pose = h.at(3).pose!;
+    const p = imagePoseOf(pose, k, 1.8e12 + 0.4, REAR_CAMERA_OFFSET);
     expect(p).toMatchObject({ registrationMode: 'vio-only', positionUncertaintyM: 0.25, headingUncertaintyDeg: 1.5, verticalUncertaintyM: 0.03, captureTimeMs: 1.8e12, intrinsics: k });
+    // The assumed rear camera is the viewer: the same position and orientation, the assumption stated.
+    expect([p.latitudeDeg, p.longitudeDeg, p.altitudeMslM, p.altitudeEllipsoidM]).toEqual([pose.lat, pose.lon, pose.alt, pose.alt_ellipsoid]);
+    expect(p.q_cameraToEnu).toEqual(pose.q_viewerToEnu);
+    expect(p.cameraOffset).toEqual({ t_cameraInViewer_m: [0, 0, 0], q_cameraToViewer: { x: 0, y: 0, z: 0, w: 1 }, source: 'assumed', uncertaintyM: 0.02 });
+  });
+
+  it('carries the viewer pose through a stated lever arm and turn to the camera', () => {
+    const h = new PoseHistory();
+    h.push(output(3, { yaw: 90 })); // viewer x axis -> ENU North
+    const pose = h.at(3).pose!;
+    const q_cameraToViewer = { x: Math.sin(Math.PI / 12), y: 0, z: 0, w: Math.cos(Math.PI / 12) }; // 30 deg about the viewer's x
+    const offset = { t_cameraInViewer_m: [0.1, -0.02, 0.005] as const, q_cameraToViewer, source: 'calibrated' as const, uncertaintyM: 0.001 };
+    const p = imagePoseOf(pose, coverIntrinsics(P, 412, 915, 640, 480), 1.8e12, offset);
+    // Yaw 90 deg about Up: viewer x -> North, viewer y -> West, viewer z -> Up.
+    const d = geodeticToEnu({ lat_deg: pose.lat, lon_deg: pose.lon, h_ellipsoid_m: pose.alt_ellipsoid }, { lat_deg: p.latitudeDeg, lon_deg: p.longitudeDeg, h_ellipsoid_m: p.altitudeEllipsoidM! });
+    // To 10 nm: a latitude near 41 deg is a double to about 1 nm.
+    expect(d[0]).toBeCloseTo(0.02, 8);
+    expect(d[1]).toBeCloseTo(0.1, 8);
+    expect(d[2]).toBeCloseTo(0.005, 8);
+    expect(p.altitudeMslM - pose.alt).toBeCloseTo(p.altitudeEllipsoidM! - pose.alt_ellipsoid, 12);
+    // R_cameraToEnu = R_viewerToEnu R_cameraToViewer: the camera's optical axis (-z) is (0, sin 30, -cos 30)
+    // in the viewer frame, whose y is West.
+    const r = matrixFromQuaternion(p.q_cameraToEnu);
+    const axis = [-r[2]!, -r[5]!, -r[8]!];
+    expect(axis[0]).toBeCloseTo(-Math.sin(Math.PI / 6), 12);
+    expect(axis[1]).toBeCloseTo(0, 12);
+    expect(axis[2]).toBeCloseTo(-Math.cos(Math.PI / 6), 12);
+    expect(p.cameraOffset).toBe(offset);
   });
 });

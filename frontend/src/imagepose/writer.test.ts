@@ -153,6 +153,12 @@ describe('writePoseMetadata', () => {
     expect(() => writePoseMetadata(base, pose({ latitudeDeg: 91 }))).toThrow(PoseWriteError);
     expect(() => writePoseMetadata(base, pose({ positionUncertaintyM: Number.NaN }))).toThrow(PoseWriteError);
     expect(() => writePoseMetadata(base.subarray(0, 40), pose())).toThrow(PoseWriteError);
+    const offset = { t_cameraInViewer_m: [0, 0, 0] as const, q_cameraToViewer: { x: 0, y: 0, z: 0, w: 1 }, source: 'assumed' as const, uncertaintyM: 0.02 };
+    expect(() => writePoseMetadata(base, pose({ cameraOffset: { ...offset, uncertaintyM: -0.01 } }))).toThrow(PoseWriteError);
+    expect(() => writePoseMetadata(base, pose({ cameraOffset: { ...offset, q_cameraToViewer: { x: 0, y: 0, z: 0, w: 0 } } }))).toThrow(PoseWriteError);
+    expect(() => writePoseMetadata(base, pose({ cameraOffset: { ...offset, t_cameraInViewer_m: [0, Number.NaN, 0] } }))).toThrow(PoseWriteError);
+    expect(() => writePoseMetadata(base, pose({ cameraOffset: { ...offset, source: 'guessed' as 'assumed' } }))).toThrow(PoseWriteError);
+    expect(() => writePoseMetadata(base, pose({ cameraOffset: offset }))).not.toThrow();
   });
 });
 

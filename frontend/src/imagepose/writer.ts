@@ -44,6 +44,28 @@ export type CameraIntrinsics =
   | { widthPx: number; heightPx: number; fxPx: number; fyPx: number; cxPx: number; cyPx: number }
   | { widthPx: number; heightPx: number; hfovDeg: number; vfovDeg: number };
 
+/**
+ * Where the camera that took the image sits on the XR viewer (the frame the registration tracks):
+ * T_cameraToViewer. The pose written is the camera's, this offset already applied; it is stated so
+ * a reader knows how the camera's pose was had from the viewer's, and how sure that step is.
+ */
+export interface CameraOffset {
+  /** The camera's origin in the viewer frame (x right, y up, z backwards), metres. */
+  t_cameraInViewer_m: readonly [number, number, number];
+  /** Camera axes -> viewer axes. */
+  q_cameraToViewer: Quaternion;
+  /**
+   * xr-camera: the image is the XR view's own camera image (the offset is zero by definition);
+   * assumed: a camera the runtime does not track, taken to be where the offset says;
+   * calibrated: measured for this device.
+   */
+  source: 'xr-camera' | 'assumed' | 'calibrated';
+  /** 1-sigma of the camera's position about t_cameraInViewer_m, metres (not in PositionUncertaintyM). */
+  uncertaintyM: number;
+}
+
+export const CAMERA_OFFSET_SOURCES: readonly CameraOffset['source'][] = ['xr-camera', 'assumed', 'calibrated'];
+
 export interface ImagePose {
   latitudeDeg: number;
   longitudeDeg: number;
@@ -61,6 +83,7 @@ export interface ImagePose {
   /** Capture instant, Unix milliseconds (UTC). */
   captureTimeMs: number;
   software?: string;
+  cameraOffset?: CameraOffset;
 }
 
 export class PoseWriteError extends Error {}
@@ -80,6 +103,18 @@ function validate(p: ImagePose): void {
   finite('headingUncertaintyDeg', p.headingUncertaintyDeg, 0, 180);
   finite('tiltUncertaintyDeg', p.tiltUncertaintyDeg, 0, 180);
   finite('captureTimeMs', p.captureTimeMs, 0);
+  const o = p.cameraOffset;
+  if (o !== undefined) {
+    if (o.t_cameraInViewer_m.length !== 3) throw new PoseWriteError('cameraOffset.t_cameraInViewer_m must have 3 components');
+    o.t_cameraInViewer_m.forEach((v, i) => finite(`cameraOffset.t_cameraInViewer_m[${i}]`, v, -100, 100));
+    finite('cameraOffset.uncertaintyM', o.uncertaintyM, 0, 100);
+    if (!CAMERA_OFFSET_SOURCES.includes(o.source)) throw new PoseWriteError(`cameraOffset.source must be one of ${CAMERA_OFFSET_SOURCES.join(', ')}`);
+    try {
+      normalizeQuaternion(o.q_cameraToViewer);
+    } catch (e) {
+      throw new PoseWriteError(`cameraOffset.q_cameraToViewer: ${e instanceof Error ? e.message : String(e)}`);
+    }
+  }
   const k = p.intrinsics;
   finite('intrinsics.widthPx', k.widthPx, 1);
   finite('intrinsics.heightPx', k.heightPx, 1);
@@ -208,6 +243,17 @@ export function poseDescription(pose: ImagePose): string {
   if (pose.verticalUncertaintyM !== undefined) props.push(['campata:VerticalUncertaintyM', num(pose.verticalUncertaintyM)]);
   props.push(['campata:HeadingUncertaintyDeg', num(pose.headingUncertaintyDeg)]);
   if (pose.tiltUncertaintyDeg !== undefined) props.push(['campata:TiltUncertaintyDeg', num(pose.tiltUncertaintyDeg)]);
+  const o = pose.cameraOffset;
+  if (o !== undefined) {
+    const qo = normalizeQuaternion(o.q_cameraToViewer);
+    const [tx, ty, tz] = o.t_cameraInViewer_m;
+    props.push(
+      ['campata:CameraInViewerX', num(tx)], ['campata:CameraInViewerY', num(ty)], ['campata:CameraInViewerZ', num(tz)],
+      ['campata:CameraToViewerQx', num(qo.x)], ['campata:CameraToViewerQy', num(qo.y)],
+      ['campata:CameraToViewerQz', num(qo.z)], ['campata:CameraToViewerQw', num(qo.w)],
+      ['campata:CameraOffsetSource', o.source], ['campata:CameraOffsetUncertaintyM', num(o.uncertaintyM)],
+    );
+  }
   props.push(['campata:CaptureTime', new Date(pose.captureTimeMs).toISOString()]);
   const attrs = props.map(([n, v]) => `\n    ${n}="${xmlAttr(v)}"`).join('');
   return '<rdf:Description rdf:about=""\n' + `    xmlns:GPano="${GPANO_NS}"\n` + `    xmlns:campata="${CAMPATA_XMP_NS}"` + attrs + '/>';

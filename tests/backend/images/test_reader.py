@@ -57,6 +57,15 @@ def test_the_client_vectors_read_back_as_the_pose_that_was_written(vectors_dir):
         assert pose.position_uncertainty_m == exp["position_uncertainty_m"]
         assert pose.heading_uncertainty_deg == exp["heading_uncertainty_deg"]
         assert meta.captured_at == datetime.fromisoformat(exp["capture_time"].replace("Z", "+00:00"))
+        offset = exp.get("camera_offset")
+        if offset is None:
+            assert pose.camera_offset is None, case["name"]
+        else:
+            assert list(pose.camera_offset.t_cameraInViewer_m) == offset["t_cameraInViewer_m"]
+            for k in "xyzw":
+                assert pose.camera_offset.q_cameraToViewer[k] == pytest.approx(offset["q_cameraToViewer"][k], abs=tol["quaternion"])
+            assert pose.camera_offset.source == offset["source"]
+            assert pose.camera_offset.uncertainty_m == offset["uncertainty_m"]
         # The intrinsics refer to their own frame size and are scaled to the stored 64 x 48 image.
         k = exp["intrinsics"]
         sx = 64 / k["widthPx"]
@@ -417,6 +426,57 @@ def _with_intrinsics(xmp: bytes, fx: float, fy: float, cx: float, cy: float) -> 
     for name, value in (("Fx", fx), ("Fy", fy), ("Cx", cx), ("Cy", cy)):
         xmp = re.sub(rf'campata:{name}="[^"]*"'.encode(), f'campata:{name}="{value!r}"'.encode(), xmp)
     return xmp
+
+
+def _with_offset(xmp: bytes, t, q, source="calibrated", uncertainty=0.002, drop=()) -> bytes:
+    attrs = {
+        "campata:CameraInViewerX": repr(t[0]), "campata:CameraInViewerY": repr(t[1]), "campata:CameraInViewerZ": repr(t[2]),
+        "campata:CameraToViewerQx": repr(q["x"]), "campata:CameraToViewerQy": repr(q["y"]),
+        "campata:CameraToViewerQz": repr(q["z"]), "campata:CameraToViewerQw": repr(q["w"]),
+        "campata:CameraOffsetSource": source, "campata:CameraOffsetUncertaintyM": repr(uncertainty),
+    }
+    body = "".join(f' {k}="{v}"' for k, v in attrs.items() if k.split(":")[1] not in drop)
+    return xmp.replace(b"/></rdf:RDF>", body.encode() + b"/></rdf:RDF>")
+
+
+@pytest.mark.parametrize("drop,source,uncertainty,why", [
+    (("CameraOffsetSource",), "calibrated", 0.002, "without CameraOffsetSource"),
+    (("CameraToViewerQw", "CameraInViewerZ"), "calibrated", 0.002, "without CameraInViewerZ, CameraToViewerQw"),
+    ((), "guessed", 0.002, "source 'guessed' is none of"),
+    ((), "assumed", -0.01, "non-negative camera offset uncertainty"),
+])
+def test_a_camera_offset_stated_in_part_or_out_of_range_leaves_the_photo_unregistered_and_says_why(drop, source, uncertainty, why):
+    from campata.images.orientation import quaternion_from_hpr
+
+    from .conftest import campata_xmp
+
+    xmp = _with_offset(campata_xmp(40.8692, 14.2574, 20.0, quaternion_from_hpr(33.0, -12.0, 4.0)),
+                       (0.01, -0.03, 0.0), {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}, source, uncertainty, drop)
+    meta = read_metadata(Image.open(io.BytesIO(jpeg_bytes(xmp=xmp))))
+    assert meta.pose is None
+    assert why in meta.pose_problem
+
+
+@pytest.mark.parametrize("orientation", [3, 6, 8])
+def test_a_turned_camera_jpeg_s_offset_turns_with_its_camera_frame_so_the_viewer_pose_stays(orientation):
+    """q_viewerToEnu = q_cameraToEnu * conj(q_cameraToViewer) (format.py, "Camera offset") is the
+    same whether the reader gives the camera frame of the image as stored or as shown."""
+    import piexif
+
+    from campata.images.orientation import matrix_from_quaternion, quaternion_from_hpr
+
+    from .conftest import campata_xmp
+
+    xmp = _with_offset(campata_xmp(40.8692, 14.2574, 20.0, quaternion_from_hpr(33.0, -12.0, 4.0)),
+                       (0.0125, -0.034, 0.0045), quaternion_from_hpr(2.0, 1.0, -3.0))
+    stored = read_metadata(Image.open(io.BytesIO(jpeg_bytes(xmp=xmp)))).pose
+    exif = piexif.dump({"0th": {piexif.ImageIFD.Orientation: orientation}})
+    shown = read_metadata(Image.open(io.BytesIO(jpeg_bytes(exif=exif, xmp=xmp)))).pose
+    viewer = [matrix_from_quaternion(p.q_cameraToEnu) @ matrix_from_quaternion(p.camera_offset.q_cameraToViewer).T
+              for p in (stored, shown)]
+    assert viewer[1] == pytest.approx(viewer[0], abs=1e-12)
+    assert matrix_from_quaternion(shown.q_cameraToEnu) != pytest.approx(matrix_from_quaternion(stored.q_cameraToEnu), abs=1e-3)
+    assert shown.camera_offset.t_cameraInViewer_m == stored.camera_offset.t_cameraInViewer_m
 
 
 def test_a_parrot_photo_without_its_exif_gps_ifd_takes_the_position_its_xmp_states():
