@@ -20,6 +20,7 @@ import { startPlatform, type RunningPlatform } from '../support/platform.ts';
 import { readDemoPreview } from './demo-preview.ts';
 import { atPhoneRate, engineReference, simulate, type Session } from './sessions.ts';
 import { parseSession } from '../../src/session/read.ts';
+import { REAR_CAMERA_OFFSET } from '../../src/capture/photo-pose.ts';
 import { replaySession, type ReplayLine } from '../../src/replay/replay.ts';
 
 // Chromium's fake camera (a generated test pattern) answers getUserMedia, with no permission prompt.
@@ -101,7 +102,7 @@ function withCaptures(records: readonly SessionRecord[], times: number[]): Sessi
 
 interface StoredImage {
   id: string; scene_id: string | null; status: string;
-  pose: { latitude_deg: number; longitude_deg: number; altitude_m: number; registration_mode: string; position_uncertainty_m: number; heading_uncertainty_deg: number; q_cameraToEnu: { x: number; y: number; z: number; w: number } } | null;
+  pose: { latitude_deg: number; longitude_deg: number; altitude_m: number; registration_mode: string; position_uncertainty_m: number; heading_uncertainty_deg: number; q_cameraToEnu: { x: number; y: number; z: number; w: number }; camera_offset: unknown } | null;
   depicts: { global_id: string; ifc_class: string | null }[] | null;
 }
 
@@ -143,6 +144,8 @@ async function checkPhotos(session: Session, frames: ReplayFrame[], captures: Re
     expect(pose.registration_mode).toBe(reference[i]!.mode);
     expect(pose.position_uncertainty_m).toBe(f.sigma_pos_m);
     expect(pose.heading_uncertainty_deg).toBe(f.sigma_heading_deg);
+    // A getUserMedia video frame: the camera is assumed to be the viewer, and the photo says so.
+    expect(pose.camera_offset).toEqual({ t_cameraInViewer_m: [0, 0, 0], q_cameraToViewer: { x: 0, y: 0, z: 0, w: 1 }, source: 'assumed', uncertainty_m: REAR_CAMERA_OFFSET.uncertaintyM });
     const pageOrigin = new EnuFrame(f.origin!.lat, f.origin!.lon, f.origin!.alt_ellipsoid);
     const viewer = transformPoint(f.matrix_xrToEnu!, [f.xr!.position.x, f.xr!.position.y, f.xr!.position.z]);
     const stated = pageOrigin.fromGeodetic(pose.latitude_deg, pose.longitude_deg, pose.altitude_m + (f.origin!.alt_ellipsoid - f.origin!.alt));

@@ -14,7 +14,7 @@
  * that assumption with its uncertainty (imagepose/writer.ts CameraOffset).
  */
 
-import { enuToGeodetic } from '../geo/index.ts';
+import { enuToGeodetic, geodeticToEnu } from '../geo/index.ts';
 import {
   intrinsicsFromProjection, matrixFromQuaternion, multiplyQuaternions, type CameraOffset, type ImagePose, type PinholeIntrinsics,
 } from '../imagepose/index.ts';
@@ -49,6 +49,44 @@ export function coverIntrinsics(projection: ArrayLike<number>, viewW: number, vi
     fyPx: view.fyPx / s,
     cxPx: imageW / 2 + (view.cxPx - viewW / 2) / s,
     cyPx: imageH / 2 + (view.cyPx - viewH / 2) / s,
+  };
+}
+
+/**
+ * Intrinsics of a still (stillW x stillH, upright) from those of the video frames the AR view
+ * shows: the still and the video frames are taken to share the sensor's long side (a phone's 16:9
+ * video is its 4:3 sensor cropped across the short side), so the focal length and the principal
+ * point's offset from the centre scale by the ratio of the long sides.
+ */
+export function stillIntrinsics(video: PinholeIntrinsics, stillW: number, stillH: number): PinholeIntrinsics {
+  const s = Math.max(stillW, stillH) / Math.max(video.widthPx, video.heightPx);
+  return {
+    widthPx: stillW,
+    heightPx: stillH,
+    fxPx: video.fxPx * s,
+    fyPx: video.fyPx * s,
+    cxPx: stillW / 2 + (video.cxPx - video.widthPx / 2) * s,
+    cyPx: stillH / 2 + (video.cyPx - video.heightPx / 2) * s,
+  };
+}
+
+/**
+ * The pose of a still exposed at an unknown instant within [start.t, end.t] (takePhoto tells no
+ * time): the pose at the middle, its sigmas widened by the motion across the bracket. With the
+ * instant uniform over the bracket and the motion steady, the error of taking the middle has a
+ * standard deviation of the motion over the bracket / sqrt(12) (a uniform distribution's), added
+ * in quadrature: horizontally, vertically, and in heading (the whole turn, an upper bound).
+ */
+export function bracketedPose(middle: CapturePose, start: CapturePose, end: CapturePose): CapturePose {
+  const d = geodeticToEnu({ lat_deg: start.lat, lon_deg: start.lon, h_ellipsoid_m: start.alt_ellipsoid }, { lat_deg: end.lat, lon_deg: end.lon, h_ellipsoid_m: end.alt_ellipsoid });
+  const dot = Math.abs(start.q_viewerToEnu.x * end.q_viewerToEnu.x + start.q_viewerToEnu.y * end.q_viewerToEnu.y + start.q_viewerToEnu.z * end.q_viewerToEnu.z + start.q_viewerToEnu.w * end.q_viewerToEnu.w);
+  const turn_deg = (2 * Math.acos(Math.min(1, dot)) * 180) / Math.PI;
+  const widen = (sigma: number, motion: number) => Math.hypot(sigma, motion / Math.sqrt(12));
+  return {
+    ...middle,
+    sigma_pos_m: widen(middle.sigma_pos_m, Math.hypot(d[0]!, d[1]!)),
+    sigma_alt_m: middle.sigma_alt_m === null ? null : widen(middle.sigma_alt_m, Math.abs(d[2]!)),
+    sigma_heading_deg: widen(middle.sigma_heading_deg, turn_deg),
   };
 }
 

@@ -1,11 +1,15 @@
 import { describe, expect, it } from 'vitest';
 import type { RegistrationOutput } from '../registration/types.ts';
-import { geodeticToEnu } from '../geo/index.ts';
+import { enuToGeodetic, geodeticToEnu } from '../geo/index.ts';
 import { intrinsicsFromProjection, matrixFromQuaternion } from '../imagepose/index.ts';
 import { PoseHistory, slerp } from './pose-history.ts';
-import { coverIntrinsics, imagePoseOf, REAR_CAMERA_OFFSET } from './photo-pose.ts';
+import { bracketedPose, coverIntrinsics, imagePoseOf, REAR_CAMERA_OFFSET, stillIntrinsics } from './photo-pose.ts';
 
 const yawQuat = (deg: number) => ({ x: 0, y: 0, z: Math.sin((deg * Math.PI) / 360), w: Math.cos((deg * Math.PI) / 360) });
+// A 60 deg vertical field of view on a 412 x 915 portrait view, principal point slightly off centre.
+const f = 1 / Math.tan(Math.PI / 6);
+const aspect = 412 / 915;
+const P = [f / aspect, 0, 0, 0, 0, f, 0, 0, 0.01, -0.02, -1.0002, -1, 0, 0, -0.2, 0];
 
 function output(t: number, over: Partial<{ lat: number; lon: number; alt: number; yaw: number; mode: RegistrationOutput['mode']; sigma: number; heading: number }> = {}): RegistrationOutput {
   const mode = over.mode ?? 'rtk';
@@ -82,10 +86,6 @@ describe('slerp', () => {
 });
 
 describe('coverIntrinsics', () => {
-  // A 60 deg vertical field of view on a 412 x 915 portrait view, principal point slightly off centre.
-  const f = 1 / Math.tan(Math.PI / 6);
-  const aspect = 412 / 915;
-  const P = [f / aspect, 0, 0, 0, 0, f, 0, 0, 0.01, -0.02, -1.0002, -1, 0, 0, -0.2, 0];
 
   it('is the view\'s own intrinsics for an image of the view\'s size', () => {
     expect(coverIntrinsics(P, 412, 915, 412, 915)).toEqual(intrinsicsFromProjection(P, 412, 915));
@@ -137,5 +137,32 @@ describe('coverIntrinsics', () => {
     expect(axis[1]).toBeCloseTo(0, 12);
     expect(axis[2]).toBeCloseTo(-Math.cos(Math.PI / 6), 12);
     expect(p.cameraOffset).toBe(offset);
+  });
+});
+
+describe('full-resolution stills', () => {
+  it('a 4:3 still shares the 16:9 video frames\' horizontal field of view, its principal point offset scaled', () => {
+    const video = coverIntrinsics(P, 412, 915, 2160, 3840); // portrait video frames
+    const still = stillIntrinsics(video, 3000, 4000);
+    const vfov = (k: { heightPx: number; fyPx: number }) => 2 * Math.atan(k.heightPx / 2 / k.fyPx);
+    expect(vfov(still)).toBeCloseTo(vfov(video), 12); // the long side, here vertical
+    expect(2 * Math.atan(still.widthPx / 2 / still.fxPx)).toBeGreaterThan(2 * Math.atan(video.widthPx / 2 / video.fxPx));
+    expect((still.cyPx - 2000) / (video.cyPx - 1920)).toBeCloseTo(4000 / 3840, 12);
+  });
+
+  it('widens the sigmas by the motion across the exposure bracket, as a uniform instant would', () => {
+    const h = new PoseHistory();
+    const origin = { lat_deg: 40.87, lon_deg: 14.25, h_ellipsoid_m: 66.5 };
+    const to = enuToGeodetic(origin, [0.6, 0.8, -0.3]); // 1 m horizontally, 0.3 m down
+    h.push(output(1, { sigma: 0.02, heading: 0.2 }));
+    h.push(output(2, { lat: to.lat_deg, lon: to.lon_deg, alt: 20 - 0.3, yaw: 6, sigma: 0.02, heading: 0.2 }));
+    const start = h.at(1).pose!, middle = h.at(1.5).pose!, end = h.at(2).pose!;
+    const p = bracketedPose(middle, start, end);
+    expect(p.sigma_pos_m).toBeCloseTo(Math.sqrt(0.02 ** 2 + 1 / 12), 6);
+    expect(p.sigma_alt_m).toBeCloseTo(Math.sqrt(0.03 ** 2 + 0.09 / 12), 6);
+    expect(p.sigma_heading_deg).toBeCloseTo(Math.sqrt(0.2 ** 2 + 36 / 12), 9);
+    expect([p.lat, p.lon, p.q_viewerToEnu]).toEqual([middle.lat, middle.lon, middle.q_viewerToEnu]);
+    // No motion, no widening.
+    expect(bracketedPose(start, start, start)).toEqual(start);
   });
 });

@@ -1,24 +1,49 @@
 /**
  * The phone's rear camera through getUserMedia, for browsers without WebXR raw camera access:
- * opened once (the permission prompt comes with the first shutter press), frames taken with
- * ImageCapture.grabFrame() where the browser has it, else from a playing <video> element.
+ * opened once (the permission prompt comes with the first shutter press). Where ImageCapture's
+ * takePhoto() gives stills with more pixels than the video frames, a photo is such a
+ * full-resolution still; otherwise (no ImageCapture, no larger stills, or takePhoto failing) it
+ * is the next video frame, from ImageCapture.grabFrame() or a playing <video> element.
  *
- * The image's timestamp is the page clock (`performance.now()`) when the camera hands the frame
- * over: a camera's own capture time is not on the page's clock in every browser, and the page
- * clock is the one the XR frames and the registration use (a replay sets it). The frame is at most
- * one camera frame period older (33 ms at 30 fps) than that stamp.
+ * Times are on the page clock (`performance.now()`), the clock of the XR frames and the
+ * registration (a replay sets it): a camera's own capture time is not on it in every browser. A
+ * video frame is stamped when the camera hands it over (at most one frame period, 33 ms at 30 fps,
+ * after it was exposed). takePhoto() tells no exposure time at all: a still is stamped at the
+ * middle of the call and its `bracket_s` says when it may have been exposed.
  */
 
-export interface CameraFrame { bitmap: ImageBitmap; t_s: number }
+export interface CameraFrame {
+  bitmap: ImageBitmap;
+  t_s: number;
+  kind: 'still' | 'video-frame';
+  /** A still: the exposure lies in [start, end] (page clock, s). A video frame: null. */
+  bracket_s: readonly [number, number] | null;
+  /** The video frames' size (px), which the AR view shows. */
+  video: { width: number; height: number };
+}
 
-interface ImageCaptureLike { grabFrame(): Promise<ImageBitmap> }
+interface ImageCaptureLike {
+  grabFrame(): Promise<ImageBitmap>;
+  takePhoto?(settings?: { imageWidth?: number; imageHeight?: number }): Promise<Blob>;
+  getPhotoCapabilities?(): Promise<{ imageWidth?: { max?: number }; imageHeight?: { max?: number } }>;
+}
 type ImageCaptureCtor = new (track: MediaStreamTrack) => ImageCaptureLike;
+
+/** When to take stills: only when they are larger than the video frames, always (where the browser can), or never. */
+export type StillPolicy = 'when-larger' | 'always' | 'never';
 
 export class RearCamera {
   private stream: MediaStream | null = null;
   private opening: Promise<MediaStream> | null = null;
   private grabber: ImageCaptureLike | null = null;
   private video: HTMLVideoElement | null = null;
+  private videoSize = { width: 0, height: 0 };
+  /** The still size to ask takePhoto() for (undefined: its default), or null: no stills. */
+  private still: { imageWidth: number; imageHeight: number } | undefined | null = null;
+  /** Why stills are not taken (no ImageCapture.takePhoto, not larger, or it failed), for diagnostics. */
+  stillsOff: string | null = null;
+
+  constructor(private readonly stills: StillPolicy = 'when-larger') {}
 
   /** Whether this browser can open a camera at all. */
   static get available(): boolean {
@@ -34,10 +59,14 @@ export class RearCamera {
       });
       const track = stream.getVideoTracks()[0];
       if (!track) throw new Error('the camera gave no video track');
+      const settings = track.getSettings();
+      this.videoSize = { width: settings.width ?? 0, height: settings.height ?? 0 };
       const Ctor = (globalThis as unknown as { ImageCapture?: ImageCaptureCtor }).ImageCapture;
       if (Ctor) {
         this.grabber = new Ctor(track);
+        await this.chooseStills(this.grabber);
       } else {
+        this.stillsOff = 'no ImageCapture in this browser';
         const video = document.createElement('video');
         video.muted = true;
         video.playsInline = true;
@@ -57,16 +86,42 @@ export class RearCamera {
     await this.open();
   }
 
-  /** The camera's next frame. Rejects with a readable message (permission refused, no camera). */
+  private async chooseStills(grabber: ImageCaptureLike): Promise<void> {
+    if (this.stills === 'never') return void (this.stillsOff = 'stills not wanted');
+    if (!grabber.takePhoto) return void (this.stillsOff = 'no ImageCapture.takePhoto in this browser');
+    let max = { width: 0, height: 0 };
+    try {
+      const caps = await grabber.getPhotoCapabilities?.();
+      max = { width: caps?.imageWidth?.max ?? 0, height: caps?.imageHeight?.max ?? 0 };
+    } catch {
+      // no capabilities: the stills' size is unknown
+    }
+    const larger = max.width * max.height > this.videoSize.width * this.videoSize.height;
+    if (larger) this.still = { imageWidth: max.width, imageHeight: max.height };
+    else if (this.stills === 'always') this.still = undefined;
+    else this.stillsOff = `stills (${max.width}x${max.height}) are not larger than the video frames (${this.videoSize.width}x${this.videoSize.height})`;
+  }
+
+  /** The photo: a full-resolution still where the camera gives one, else its next video frame. Rejects with a readable message (permission refused, no camera). */
   async grab(): Promise<CameraFrame> {
     await this.open();
-    if (this.grabber) {
-      const bitmap = await this.grabber.grabFrame();
-      return { bitmap, t_s: performance.now() / 1000 };
+    const video = { ...this.videoSize };
+    if (this.grabber?.takePhoto && this.still !== null) {
+      const start = performance.now() / 1000;
+      try {
+        const blob = await this.grabber.takePhoto(this.still);
+        const end = performance.now() / 1000;
+        // Upright as shown: createImageBitmap applies the still's Exif Orientation.
+        const bitmap = await createImageBitmap(blob);
+        return { bitmap, t_s: (start + end) / 2, kind: 'still', bracket_s: [start, end], video };
+      } catch (error) {
+        // The camera refused stills (busy, not supported in this mode): video frames from now on.
+        this.still = null;
+        this.stillsOff = `takePhoto failed: ${error instanceof Error ? error.message : String(error)}`;
+      }
     }
-    const video = this.video!;
-    const bitmap = await createImageBitmap(video);
-    return { bitmap, t_s: performance.now() / 1000 };
+    const bitmap = this.grabber ? await this.grabber.grabFrame() : await createImageBitmap(this.video!);
+    return { bitmap, t_s: performance.now() / 1000, kind: 'video-frame', bracket_s: null, video };
   }
 
   dispose(): void {
@@ -74,6 +129,7 @@ export class RearCamera {
     this.stream = null;
     this.opening = null;
     this.grabber = null;
+    this.still = null;
     this.video?.remove();
     this.video = null;
   }
