@@ -163,14 +163,15 @@ def _loads(text: str | None) -> Any:
     return None if text is None else json.loads(text)
 
 
-def _record(row: sqlite3.Row, depicts: list[Depicted]) -> ImageRecord:
+def _record(row: sqlite3.Row, depicts: list[Depicted], *, placement: bool = True) -> ImageRecord:
     return ImageRecord(
         sha256=row["sha256"], scene_id=row["scene_id"], status=row["status"], problem=row["problem"],
         filename=row["filename"], size_bytes=row["size_bytes"], width_px=row["width_px"],
         height_px=row["height_px"], captured_at=row["captured_at"], captured_epoch=row["captured_epoch"],
         uploaded_at=row["uploaded_at"], author=row["author"], lat=row["lat"], lon=row["lon"], alt=row["alt"],
         pose=_loads(row["pose_json"]), intrinsics=_loads(row["intrinsics_json"]),
-        placement=_loads(row["placement_json"]), original_key=row["original_key"], web_key=row["web_key"],
+        placement=_loads(row["placement_json"]) if placement else None, original_key=row["original_key"],
+        web_key=row["web_key"],
         thumb_key=row["thumb_key"], depicts=depicts,
     )
 
@@ -290,6 +291,7 @@ class ImageStore:
         oldest_first: bool = False,
         organisations: Collection[str] | None = None,
         inbox_author: str | None = None,
+        placement: bool = True,
     ) -> tuple[list[ImageRecord], int]:
         """Records matching every given filter, newest capture first (``oldest_first``: oldest
         first; photos without a capture time last either way), and the total count.
@@ -298,7 +300,8 @@ class ImageStore:
         the photos linked to that element (of that model) or to any element of that model.
         ``organisations`` keeps the photos of those organisations' scenes, and those of the inbox
         uploaded by ``inbox_author`` or by a member of one of them (what a user who is not a
-        platform admin may read; the memberships are :mod:`campata.auth`'s, in the same database)."""
+        platform admin may read; the memberships are :mod:`campata.auth`'s, in the same database).
+        ``placement=False`` leaves each record's placement (its largest JSON) unread: None."""
         where, args = [], []
         if organisations is not None:
             marks = ",".join("?" * len(organisations))
@@ -350,22 +353,23 @@ class ImageStore:
             [*args, limit, offset],
         ).fetchall()
         links = self.depicts_of([r["sha256"] for r in rows])
-        return [_record(r, links.get(r["sha256"], [])) for r in rows], total
+        return [_record(r, links.get(r["sha256"], []), placement=placement) for r in rows], total
 
     def depicts_of(self, hashes: list[str]) -> dict[str, list[Depicted]]:
         """The element links of many photos in one query per 500 (SQLite's variable limit), each
         list best first."""
         out: dict[str, list[Depicted]] = {}
-        db = self.index.read()
+        cursor = self.index.read().cursor()
+        cursor.row_factory = None  # plain tuples: a scene's page holds hundreds of links
         for i in range(0, len(hashes), 500):
             chunk = hashes[i:i + 500]
-            rows = db.execute(
+            rows = cursor.execute(
                 "SELECT sha256, model_id, global_id, ifc_class, name, score, coverage, visibility, distance_m"
                 f" FROM image_depicts WHERE sha256 IN ({','.join('?' * len(chunk))})"
                 " ORDER BY sha256, score DESC, distance_m", chunk,
             ).fetchall()
-            for r in rows:
-                out.setdefault(r[0], []).append(Depicted(*tuple(r)[1:]))
+            for sha, *link in rows:
+                out.setdefault(sha, []).append(Depicted(*link))
         return out
 
     def scene_photo_stats(self, scene_id: str | None = None) -> dict[str, PhotoStats]:

@@ -445,7 +445,9 @@ def get_image(platform: Platform, sha256: str) -> ImageRecord:
 
 
 def list_images(platform: Platform, **filters) -> tuple[list[ImageRecord], int]:
-    return image_store(platform).query(**filters)
+    """Photos matching the filters of :meth:`ImageStore.query`, without their placement: a list
+    does not show it, and its JSON is the largest of a record's (``get_image`` has it)."""
+    return image_store(platform).query(placement=False, **filters)
 
 
 def pose_from_json(d: dict) -> CameraPose:

@@ -103,7 +103,7 @@ def _public(platform, rec: ImageRecord, *, full: bool = True, depicts: bool = Tr
         size_bytes=rec.size_bytes, width_px=rec.width_px, height_px=rec.height_px, captured_at=rec.captured_at,
         uploaded_at=rec.uploaded_at, author=rec.author, latitude_deg=rec.lat, longitude_deg=rec.lon,
         altitude_m=rec.alt, pose=rec.pose, intrinsics=rec.intrinsics, placement=rec.placement if full else None,
-        depicts=[DepictedPublic(**d.__dict__) for d in rec.depicts] if depicts else None,
+        depicts=[d.__dict__ for d in rec.depicts] if depicts else None,
         urls=_urls(platform, rec),
     )
 
@@ -253,8 +253,10 @@ def read_images(
         limit=limit, offset=offset, oldest_first=order == "oldest",
         organisations=access.readable_organisations(user), inbox_author=user.name,
     )
-    return ImagesPublic(data=[ImagePublic(**_public(platform, r, full=False, depicts=depicts)) for r in records],
-                        count=total)
+    # validated at once from plain dicts (pydantic-core), not object by object: a page of a scene's
+    # photos holds hundreds of element links
+    return ImagesPublic.model_validate(
+        {"data": [_public(platform, r, full=False, depicts=depicts) for r in records], "count": total})
 
 
 def _readable_image(platform, user: User, image_id: str) -> ImageRecord:
