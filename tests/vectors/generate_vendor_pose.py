@@ -395,6 +395,24 @@ def cases() -> list[dict]:
                      "captured_at": "2026-12-14T11:21:07", "zone_known": False,
                      "warning_contains": "GPSDateStamp '2026:12:1' is not a YYYY:MM:DD date"},
     })
+    # DJI upward gimbal (the camera on top of the airframe, for the underside of a deck): CamReverse
+    # and GimbalReverse set, as DJI's XMP writes them (0 or 1, exiftool's XMP-drone-dji table).
+    out.append({
+        "name": "dji-upward-gimbal-reversed",
+        "vendor": "DJI",
+        "provenance": "tag names of exiftool's XMP-drone-dji table (CamReverse, GimbalReverse); values chosen",
+        "convention": "DJI documents no convention for the gimbal angles of a mount turned upside down: the block "
+                      "gives no orientation, the photo is placed from its Exif GPS as one without a drone block",
+        "exif": {"0th": {piexif.ImageIFD.Make: b"DJI", piexif.ImageIFD.Model: b"ZH20T"}, "Exif": {},
+                 "GPS": _gps(40.8692, 14.2574, 35.0)},
+        "xmp": _packet(
+            'xmlns:drone-dji="http://www.dji.com/drone-dji/1.0/" drone-dji:AbsoluteAltitude="+35.20" '
+            'drone-dji:GimbalRollDegree="+0.00" drone-dji:GimbalYawDegree="+75.00" drone-dji:GimbalPitchDegree="+45.00" '
+            'drone-dji:CamReverse="1" drone-dji:GimbalReverse="1"', about="DJI Meta Data"),
+        "exiftool": {"XMP-drone-dji:CamReverse": 1, "XMP-drone-dji:GimbalReverse": 1},
+        "expected": {"source": "exif-gps", "heading_deg": None, "altitude_m": 35.0, "captured_at": None,
+                     "zone_known": False, "warning_contains": "CamReverse=1: the camera is mounted upside down"},
+    })
     return out
 
 

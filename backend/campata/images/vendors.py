@@ -105,17 +105,40 @@ def _ned_attitude(source: str, yaw: float, pitch: float, roll: float) -> dict:
     return {"r_cameraToEnu": matrix_from_hpr(yaw % 360.0, pitch, roll), "hpr_deg": (yaw % 360.0, pitch, roll)}
 
 
+DJI_REVERSED_MOUNT_FLAGS = ("CamReverse", "GimbalReverse")
+"""DJI flags (``drone-dji:CamReverse``, ``drone-dji:GimbalReverse``, 0 or 1) set when the camera or its
+gimbal is mounted upside down: an upward gimbal on top of the airframe (Matrice 210/300 for the
+undersides of bridge decks) or an inverted camera. DJI documents no convention for the gimbal angles
+of such a mount (whether the pitch counts up or down from the horizon, whether the image's roll is
+turned by 180 degrees), so a block with either flag set gives no orientation: the photo is placed as
+one without a drone block (its Exif GPS, its GPano or GPSImgDirection if any), with a warning that
+says why. A wrong placement is worse than none. Vector: ``dji-upward-gimbal-reversed``."""
+
+
+def dji_reversed_mount(props: XmpProperties, ns: str = DJI_NS) -> str | None:
+    """The first of :data:`DJI_REVERSED_MOUNT_FLAGS` set (nonzero) in namespace ``ns``, or None."""
+    for name in DJI_REVERSED_MOUNT_FLAGS:
+        if xmp_number(props, ns, name):
+            return name
+    return None
+
+
 def _dji_layout(props: XmpProperties, ns: str, source: str) -> VendorAttitude | None:
     """DJI ``drone-dji``: GimbalYawDegree/GimbalPitchDegree/GimbalRollDegree, the gimbal (camera)
     attitude in NED (FlightYaw/Pitch/RollDegree are the airframe's and are not the camera's).
     AbsoluteAltitude above sea level, RelativeAltitude above the take-off point, RtkFlag (0 no
     position, 16 single point, 34 float, 50 fixed: DJI Zenmuse P1 user manual, XMP data list) and
     RtkStdLon/RtkStdLat/RtkStdHgt (1-sigma, metres) on RTK models, the receiver's own uncertainty
-    whatever the flag. Vectors: ``dji-fc300s-brighton-beach``,
-    ``dji-rtk-oblique-narrow``."""
+    whatever the flag. A mount flagged upside down (CamReverse, GimbalReverse) gives no orientation
+    (:data:`DJI_REVERSED_MOUNT_FLAGS`). Vectors: ``dji-fc300s-brighton-beach``,
+    ``dji-rtk-oblique-narrow``, ``dji-upward-gimbal-reversed``."""
     yaw = xmp_number(props, ns, "GimbalYawDegree")
     if yaw is None:
         return None
+    if (flag := dji_reversed_mount(props, ns)) is not None:
+        raise VendorBlockError(
+            f"{source} {flag}=1: the camera is mounted upside down (an upward or inverted gimbal), and DJI documents"
+            " no convention for its gimbal angles then: the block's orientation is not used")
     pitch = xmp_number(props, ns, "GimbalPitchDegree") or 0.0
     roll = xmp_number(props, ns, "GimbalRollDegree") or 0.0
     flag = xmp_number(props, ns, "RtkFlag")
@@ -298,7 +321,9 @@ def vendor_attitudes(
     those that state impossible values (such a block is skipped, the others still count)."""
     found: list[VendorAttitude] = []
     problems: list[str] = []
-    for read in (*VENDOR_BLOCKS, lambda _props: dji_makernotes(*makernote)):
+    # the maker notes repeat the XMP gimbal angles: a mount the XMP says is upside down is not read there either
+    makernotes = (lambda _props: None) if dji_reversed_mount(props) else (lambda _props: dji_makernotes(*makernote))
+    for read in (*VENDOR_BLOCKS, makernotes):
         try:
             attitude = read(props)
         except VendorBlockError as exc:
