@@ -113,11 +113,17 @@ def users_set_role(name: str, role: str, organisation: Annotated[str, _ORGANISAT
 
 
 @users_app.command("passwd")
-def users_passwd(name: str) -> None:
+def users_passwd(
+    name: str,
+    password_stdin: Annotated[bool, typer.Option("--password-stdin", help="Read the password from the first line of standard input (scripts)")] = False,
+) -> None:
     """Set (or reset) a user's password; they are signed out of every browser."""
+    import sys
+
     with _auth_store() as store:
         store.get_user(name)
-        store.set_password(name, _read_new_password(name))
+        password = sys.stdin.readline().rstrip("\r\n") if password_stdin else _read_new_password(name)
+        store.set_password(name, password)
     typer.echo(f"Password of {name} set; their browser sessions have ended.")
 
 

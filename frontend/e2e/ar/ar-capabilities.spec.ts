@@ -17,8 +17,12 @@ test.afterAll(async () => {
   await platform?.stop();
 });
 
+const PASSWORD = 'an inspector passphrase';
+
 async function signIn(page: Page): Promise<void> {
-  await page.fill('#signin input[name=token]', platform.token);
+  await platform.setPassword('inspector', PASSWORD);
+  await page.fill('#signin input[name=name]', 'inspector');
+  await page.fill('#signin input[name=password]', PASSWORD);
   await page.click('#signin button[type=submit]');
   await expect(page.locator('#user')).toHaveText('Signed in as inspector (inspector).');
 }
@@ -34,9 +38,9 @@ test('without Web Bluetooth the page says so, keeps Start AR and the preview, an
   await expect(bluetooth).toHaveAttribute('data-ok', 'false');
   await expect(bluetooth).toContainText('cannot pair a Bluetooth RTK receiver');
   await expect(page.locator('#connect')).toBeDisabled();
-  await expect(page.locator('#message')).toHaveText('Sign in with your API token to load the models near you.');
+  await expect(page.locator('#message')).toHaveText('Sign in with your user name and password to load the models near you.');
   await signIn(page);
-  // The token is kept for the next visit.
+  // The session cookie lasts beyond a reload.
   await page.reload();
   await expect(page.locator('#user')).toHaveText('Signed in as inspector (inspector).');
   await page.screenshot({ path: testInfo.outputPath('no-bluetooth.png'), fullPage: true });

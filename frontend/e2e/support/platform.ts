@@ -29,6 +29,8 @@ export interface RunningPlatform {
   campata(args: string[]): Promise<string>;
   /** Adds a person with this role and gives back a token of theirs. */
   addUser(name: string, role: 'viewer' | 'inspector' | 'manager' | 'admin'): Promise<string>;
+  /** Gives a person a password to sign in on the pages (`campata users passwd NAME --password-stdin`). */
+  setPassword(name: string, password: string): Promise<void>;
   /** Stops the server and serves the same data directory again, with these settings added. */
   restart(settings?: Record<string, string>): Promise<void>;
   stop(): Promise<void>;
@@ -58,6 +60,14 @@ export async function startPlatform(port = Number(process.env.CAMPATA_E2E_PLATFO
     async addUser(name, role) {
       await campata(['users', 'add', name, '--role', role]);
       return tokenOf(name);
+    },
+    async setPassword(name, password) {
+      const child = spawn(CAMPATA, ['users', 'passwd', name, '--password-stdin'], { env, stdio: ['pipe', 'ignore', 'pipe'] });
+      let errors = '';
+      child.stderr?.on('data', (d) => { errors += String(d); });
+      child.stdin?.end(`${password}\n`);
+      const code = await new Promise((r) => child.once('exit', r));
+      if (code !== 0) throw new Error(`campata users passwd ${name} failed (${code}): ${errors}`);
     },
     async restart(settings = {}) {
       await halt();

@@ -1,14 +1,22 @@
 /**
- * The platform's REST API as the pages use it: the token (kept in localStorage for the next
- * visit), the signed-in user, nearby models, a model, an element's details, a model's georeference
- * revisions and field corrections. Errors are a
+ * The platform's REST API as the pages use it: signing in (a person's name and password give an
+ * HttpOnly session cookie, sent by the browser itself; the page sends back the session's CSRF token,
+ * from the `campata_csrf` cookie, as `X-CSRF-Token`), or an API token kept in localStorage for the
+ * next visit (programs, the replay harness: it wins over the cookie), the signed-in user, nearby
+ * models, a model, an element's details, a model's georeference revisions and field corrections.
+ * Errors are a
  * `PlatformError` with the platform's own message (`{"detail": ...}`), its status, and whether the
  * platform could be reached at all (`offline`), so a page can fall back to what it has cached.
  */
 
 import type { ModelGeoreference } from '../xr/placement.ts';
 
-export interface UserPublic { name: string; role: string }
+export interface UserPublic {
+  name: string;
+  /** 'admin' for a platform admin, else the highest role held in an organisation; null in none. */
+  role: string | null;
+  memberships?: { organisation: string; role: string }[];
+}
 
 export interface ModelPublic {
   id: string;
@@ -66,6 +74,17 @@ export class PlatformError extends Error {
 }
 
 const TOKEN_KEY = 'campata.token';
+const CSRF_COOKIE = 'campata_csrf';
+const CSRF_HEADER = 'X-CSRF-Token';
+
+/** The CSRF token of this browser's session, from its (readable) cookie; null when not signed in. */
+export function csrfToken(cookies: string | null = typeof document === 'undefined' ? null : document.cookie): string | null {
+  for (const part of (cookies ?? '').split(';')) {
+    const [name, ...value] = part.trim().split('=');
+    if (name === CSRF_COOKIE && value.length) return decodeURIComponent(value.join('='));
+  }
+  return null;
+}
 
 /** The platform's message from an error answer (`{"detail": ...}`, FastAPI's validation list joined), or `fallback`. */
 export function errorDetail(body: unknown, fallback: string): string {
@@ -84,8 +103,34 @@ export class PlatformClient {
     this.token = storage?.getItem(TOKEN_KEY) ?? null;
   }
 
+  /** A kept API token, or a session cookie (as far as the page can tell: `me()` confirms it). */
   get signedIn(): boolean {
+    return this.token !== null || csrfToken() !== null;
+  }
+
+  /** Whether an API token is kept (rather than a session cookie). */
+  get hasToken(): boolean {
     return this.token !== null;
+  }
+
+  /** Signs a person in: the platform sets the session cookie; a kept token is forgotten. */
+  async signIn(name: string, password: string): Promise<UserPublic> {
+    this.setToken(null);
+    const answer = await this.json<{ user: UserPublic }>('/api/auth/session', {
+      method: 'POST', body: JSON.stringify({ name, password }), headers: { 'Content-Type': 'application/json' },
+    });
+    return answer.user;
+  }
+
+  /** Forgets the token and ends the browser's session on the platform (offline: the cookie stays until it expires). */
+  async signOut(): Promise<void> {
+    this.setToken(null);
+    if (csrfToken() === null) return;
+    try {
+      await this.json('/api/auth/session', { method: 'DELETE' });
+    } catch (error) {
+      if (!(error instanceof PlatformError) || error.status !== 401) throw error;
+    }
   }
 
   /** Keeps the token for the next visit. */
@@ -95,8 +140,11 @@ export class PlatformClient {
     else this.storage?.removeItem(TOKEN_KEY);
   }
 
+  /** The credentials of every request: the API token, else the session's CSRF token (the cookie goes by itself). */
   headers(): Record<string, string> {
-    return this.token ? { Authorization: `Bearer ${this.token}` } : {};
+    if (this.token) return { Authorization: `Bearer ${this.token}` };
+    const csrf = csrfToken();
+    return csrf ? { [CSRF_HEADER]: csrf } : {};
   }
 
   async json<T>(path: string, init: RequestInit = {}): Promise<T> {

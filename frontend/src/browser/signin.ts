@@ -1,6 +1,7 @@
 /**
- * Sign-in with an API token, as on the AR page: the token is kept in localStorage
- * (`campata.token`, shared by every page of the origin) and checked with `GET /api/users/me`.
+ * Sign-in with a user name and password, as on the AR page: the platform answers with a session
+ * cookie shared by every page of the origin (an API token kept in localStorage, `campata.token`,
+ * is honoured too, for programs and test harnesses), checked with `GET /api/users/me`.
  * Owns the small form in the page header; tells the page who is signed in (or null).
  */
 
@@ -20,14 +21,28 @@ export class SignIn {
     const form = root.querySelector<HTMLFormElement>('form')!;
     form.addEventListener('submit', (event) => {
       event.preventDefault();
-      this.client.setToken(String(new FormData(form).get('token') ?? ''));
-      form.reset();
-      void this.check();
+      const fields = new FormData(form);
+      void this.signIn(String(fields.get('name') ?? '').trim(), String(fields.get('password') ?? ''), form);
     }, { signal: this.abort.signal });
     root.querySelector('[data-action=signout]')!.addEventListener('click', () => {
-      this.client.setToken(null);
-      void this.check();
+      void this.client.signOut().catch(() => undefined).finally(() => void this.check());
     }, { signal: this.abort.signal });
+  }
+
+  private async signIn(name: string, password: string, form: HTMLFormElement): Promise<void> {
+    try {
+      await this.client.signIn(name, password);
+      form.reset();
+    } catch (error) {
+      this.report(error instanceof Error ? error.message : String(error));
+      return;
+    }
+    await this.check();
+  }
+
+  private report(problem: string): void {
+    this.root.dataset.signedIn = 'false';
+    this.onChange(null, problem);
   }
 
   get current(): UserPublic | null {
@@ -44,8 +59,8 @@ export class SignIn {
         this.user = await this.client.me();
       } catch (error) {
         if (error instanceof PlatformError && error.status === 401) {
+          problem = this.client.hasToken ? say.tokenRejected : say.sessionEnded;
           this.client.setToken(null);
-          problem = say.tokenRejected;
         } else {
           problem = error instanceof Error ? error.message : String(error);
         }

@@ -19,7 +19,8 @@ export const BROWSER_TEXT = {
   'nav.receiver': 'Field receiver',
   'nav.api': 'API',
 
-  'signin.token': 'API token',
+  'signin.name': 'User name',
+  'signin.password': 'Password',
   'signin.submit': 'Sign in',
   'signin.signout': 'Sign out',
 
@@ -152,9 +153,10 @@ const plural = (n: number, one: string, many: string) => `${n.toLocaleString('en
 
 /** Messages that carry values. */
 export const say = {
-  signedInAs: (name: string, role: string) => `${name} (${role})`,
-  notSignedIn: 'Sign in with your API token (campata tokens create NAME) to see the scenes.',
+  signedInAs: (name: string, role: string | null) => `${name} (${role ?? 'in no organisation'})`,
+  notSignedIn: 'Sign in with your user name and password to see the scenes.',
   tokenRejected: 'The platform did not accept this token: check it, or ask an admin for a new one.',
+  sessionEnded: 'Your session has ended: sign in again.',
   failed: (what: string, why: string) => `${what}: ${why}`,
   date: (iso: string | null | undefined) => (iso ? dateFormat.format(new Date(iso)) : '–'),
   dateTime: (iso: string | null | undefined) => (iso ? captureTime(iso) : '–'),

@@ -28,10 +28,11 @@ export function mountTopBar(root: HTMLElement, current: PageName): HTMLElement {
     if (page === current) a.setAttribute('aria-current', 'page');
     return a;
   }));
-  const token = h('input', { attrs: { name: 'token', type: 'password', required: '', autocomplete: 'off', placeholder: t('signin.token'), 'aria-label': t('signin.token') } });
+  const name = h('input', { attrs: { name: 'name', required: '', autocomplete: 'username', autocapitalize: 'none', spellcheck: 'false', placeholder: t('signin.name'), 'aria-label': t('signin.name') } });
+  const password = h('input', { attrs: { name: 'password', type: 'password', required: '', autocomplete: 'current-password', placeholder: t('signin.password'), 'aria-label': t('signin.password') } });
   const signIn = h('div', { className: 'signin', attrs: { id: 'signin' } }, [
     h('span', { dataset: { role: 'user' } }),
-    h('form', { attrs: { autocomplete: 'off' } }, [token, h('button', { text: t('signin.submit'), attrs: { type: 'submit' } })]),
+    h('form', {}, [name, password, h('button', { text: t('signin.submit'), attrs: { type: 'submit' } })]),
     h('button', { text: t('signin.signout'), attrs: { type: 'button', 'data-action': 'signout' } }),
   ]);
   root.classList.add('topbar');

@@ -195,9 +195,10 @@ async function checkSignIn(): Promise<void> {
     uploads?.kick();
   } catch (error) {
     if (error instanceof PlatformError && error.status === 401) {
+      const why = platform.hasToken ? say.tokenRejected : say.sessionEnded;
       platform.setToken(null);
       user.textContent = '';
-      tell(say.tokenRejected);
+      tell(why);
     } else if (error instanceof PlatformError && error.offline) {
       tell(say.platformUnreachable);
     } else {
@@ -208,13 +209,13 @@ async function checkSignIn(): Promise<void> {
 el<HTMLFormElement>('#signin').addEventListener('submit', (event) => {
   event.preventDefault();
   const form = event.currentTarget as HTMLFormElement;
-  platform.setToken(String(new FormData(form).get('token') ?? ''));
-  form.reset();
-  void checkSignIn();
+  const fields = new FormData(form);
+  platform.signIn(String(fields.get('name') ?? '').trim(), String(fields.get('password') ?? ''))
+    .then(() => { form.reset(); return checkSignIn(); })
+    .catch((error: unknown) => tell(say.signInFailed(error instanceof Error ? error.message : String(error))));
 });
 el('#signout').addEventListener('click', () => {
-  platform.setToken(null);
-  void checkSignIn();
+  void platform.signOut().catch(() => undefined).finally(() => void checkSignIn());
 });
 
 // ---- receiver, AR, preview ------------------------------------------------------------------
@@ -227,11 +228,13 @@ el('#start').addEventListener('click', async () => {
   engine = createEstimator('campata');
   poses.clear();
   encoder.warmUp();
-  recorder?.start(newMeta('device', {
+  // Recordings and queued photos are worth keeping: ask the browser not to evict them under storage pressure.
+  void navigator.storage?.persist?.();
+  void recorder?.start(newMeta('device', {
     created: new Date().toISOString(),
     device: { userAgent: navigator.userAgent, viewport: { width: window.innerWidth, height: window.innerHeight } },
     receiver: { transport: rtk.status.transport, name: rtk.status.device, state: rtk.status.state },
-  }));
+  })).then((pruned) => { if (pruned.length > 0) tell(say.recordingsPruned(pruned.length)); });
   sessionUpload.disabled = false;
   const session = new XrSession(renderer, holograms.scene, el('#overlay'), {
     onFrame(record, _t, previousCost_ms) {

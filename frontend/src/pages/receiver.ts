@@ -4,16 +4,51 @@
  * notifications as `ble` records and the parsed fixes as `fix` records, downloadable as JSON Lines.
  */
 
+import { PlatformClient, PlatformError } from '../api/platform.ts';
 import { NtripRelayClient } from '../rtk/ntrip-client.ts';
 import { RtkConnection } from '../rtk/connection.ts';
 import type { BleRecord, FixRecord } from '../session/types.ts';
 import { SessionWriter, newMeta } from '../session/write.ts';
+import { applyText, say } from '../ui/text.ts';
 
 const el = <T extends HTMLElement>(selector: string): T => {
   const found = document.querySelector<T>(selector);
   if (!found) throw new Error(`page is missing ${selector}`);
   return found;
 };
+
+applyText(el('#account'));
+applyText(el('#corrections'));
+
+// ---- sign-in: the session cookie then authenticates the corrections' WebSocket --------------------
+const platform = new PlatformClient();
+const userLine = el<HTMLParagraphElement>('#user');
+async function checkSignIn(): Promise<void> {
+  if (!platform.signedIn) {
+    userLine.textContent = say.notSignedInReceiver;
+    return;
+  }
+  try {
+    const me = await platform.me();
+    userLine.textContent = say.signedInAs(me.name, me.role);
+  } catch (error) {
+    const ended = error instanceof PlatformError && error.status === 401;
+    if (ended) platform.setToken(null);
+    userLine.textContent = ended ? say.sessionEnded : say.signInFailed(error instanceof Error ? error.message : String(error));
+  }
+}
+el<HTMLFormElement>('#signin').addEventListener('submit', (event) => {
+  event.preventDefault();
+  const form = event.currentTarget as HTMLFormElement;
+  const fields = new FormData(form);
+  platform.signIn(String(fields.get('name') ?? '').trim(), String(fields.get('password') ?? ''))
+    .then(() => { form.reset(); return checkSignIn(); })
+    .catch((error: unknown) => { userLine.textContent = say.signInFailed(error instanceof Error ? error.message : String(error)); });
+});
+el('#signout').addEventListener('click', () => {
+  void platform.signOut().catch(() => undefined).finally(() => void checkSignIn());
+});
+void checkSignIn();
 
 const recorded: (BleRecord | FixRecord)[] = [];
 const statusLine = el<HTMLParagraphElement>('#status');

@@ -56,7 +56,7 @@ const signIn = new SignIn(mountTopBar(el('#topbar'), 'scene'), api.client, (user
       distance: el<HTMLInputElement>('#photo-distance'),
       hidden: el<HTMLInputElement>('#hidden-opacity'),
     },
-  }, link, user.role, loader ?? undefined);
+  }, link, user.role ?? '', loader ?? undefined);
   loader = null; // the browser owns it now
   (window as unknown as { campataScene: SceneBrowser }).campataScene = browser;
   void browser.open(prefetched);

@@ -170,7 +170,7 @@ el<HTMLFormElement>('#new-scene').addEventListener('submit', async (event) => {
 });
 
 const signIn = new SignIn(mountTopBar(el('#topbar'), 'scenes'), api.client, (user, problem) => {
-  role = user ? (ROLE_RANK[user.role] ?? 0) : -1;
+  role = user?.role ? (ROLE_RANK[user.role] ?? 0) : -1;
   document.body.dataset.role = user?.role ?? '';
   el('#new-scene').hidden = role < ROLE_RANK.manager!;
   tell(message, problem ?? '', problem !== null && user === null && api.signedIn);

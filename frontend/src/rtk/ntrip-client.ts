@@ -33,6 +33,7 @@ export interface RelayStatus {
 export interface NtripRelayOptions {
   /** ws(s)://host/api/ntrip/stream; by default the page's own origin. */
   url?: string;
+  /** An API token; empty: the signed-in person's session cookie. */
   token: string;
   caster: string;
   mountpoint: string;
@@ -91,7 +92,9 @@ export class NtripRelayClient {
   private open(): void {
     const Impl = this.options.WebSocketImpl ?? WebSocket;
     this.update({ state: this.s.attempt ? 'reconnecting' : 'connecting' });
-    const socket = new Impl(this.url(), [NTRIP_SUBPROTOCOL, `bearer.${this.options.token}`]);
+    // Without a token the handshake carries the page's session cookie (same origin) instead.
+    const protocols = this.options.token ? [NTRIP_SUBPROTOCOL, `bearer.${this.options.token}`] : [NTRIP_SUBPROTOCOL];
+    const socket = new Impl(this.url(), protocols);
     socket.binaryType = 'arraybuffer';
     this.socket = socket;
     let final = false;

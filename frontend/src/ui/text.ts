@@ -8,7 +8,8 @@ export const TEXT = {
   // AR page: sign-in and steps
   'ar.title': 'Campata AR',
   'ar.signin.legend': 'Sign in',
-  'ar.signin.token': 'API token',
+  'ar.signin.name': 'User name',
+  'ar.signin.password': 'Password',
   'ar.signin.submit': 'Sign in',
   'ar.signin.signout': 'Sign out',
   'ar.connect': 'Connect RTK',
@@ -36,6 +37,14 @@ export const TEXT = {
   'ar.correction.save': 'Save for everyone',
   'ar.correction.cancel': 'Cancel',
   'ar.correction.revert': 'Revert this correction',
+
+  // Field receiver page: sign-in
+  'receiver.signin.legend': 'Sign in',
+  'receiver.signin.name': 'User name',
+  'receiver.signin.password': 'Password',
+  'receiver.signin.submit': 'Sign in',
+  'receiver.signin.signout': 'Sign out',
+  'receiver.token': 'API token (not needed when signed in as an inspector)',
 
   // HUD labels
   'hud.mode': 'Mode',
@@ -70,9 +79,11 @@ export function applyText(root: ParentNode = document, catalogue: Readonly<Recor
 
 /** Messages that carry values. */
 export const say = {
-  signedInAs: (name: string, role: string) => `Signed in as ${name} (${role}).`,
+  signedInAs: (name: string, role: string | null) => `Signed in as ${name} (${role ?? 'in no organisation'}).`,
   signInFailed: (why: string) => `Sign-in failed: ${why}`,
-  notSignedIn: 'Sign in with your API token to load the models near you.',
+  notSignedIn: 'Sign in with your user name and password to load the models near you.',
+  sessionEnded: 'Your session has ended: sign in again.',
+  notSignedInReceiver: 'Not signed in: sign in as an inspector, or give an API token, to relay corrections.',
   tokenRejected: 'The platform did not accept this token: check it, or ask a manager for a new one.',
   platformUnreachable: 'The platform cannot be reached; models cached on this device are shown.',
   modes: {

@@ -126,3 +126,27 @@ def test_the_installed_command_runs_as_a_process(env, tmp_path: Path):
     )
     assert failed.returncode == 1
     assert "error: no user named 'nobody'" in failed.stderr
+
+
+def test_organisations_members_and_passwords_from_the_shell(runner: CliRunner, env, settings: Settings):
+    assert runner.invoke(app, ["orgs", "add", "anas", "--title", "ANAS S.p.A."], env=env).exit_code == 0
+    added = runner.invoke(app, ["users", "add", "ines", "--role", "inspector", "-o", "anas"], env=env)
+    assert added.exit_code == 0 and "anas:inspector" in added.stdout
+    assert runner.invoke(app, ["orgs", "add-member", "anas", "ada", "--role", "viewer"], env=env).exit_code == 1
+    member = runner.invoke(app, ["orgs", "add-member", "default", "ines", "--role", "viewer"], env=env)
+    assert "anas:inspector, default:viewer" in member.stdout
+    listed = runner.invoke(app, ["orgs", "list"], env=env).stdout
+    assert "anas" in listed and "ANAS S.p.A." in listed
+    weak = runner.invoke(app, ["users", "passwd", "ines", "--password-stdin"], input="short\n", env=env)
+    assert weak.exit_code == 1 and "12 characters" in weak.output
+    done = runner.invoke(app, ["users", "passwd", "ines", "--password-stdin"], input="a long enough passphrase\n", env=env)
+    assert done.exit_code == 0, done.output
+    assert "a long enough passphrase" not in done.output
+    store = AuthStore.open(settings)
+    import logging
+
+    assert store.sign_in("ines", "a long enough passphrase", "cli-test", logging.getLogger("test")).user.name == "ines"
+    store.close()
+    assert runner.invoke(app, ["orgs", "remove", "default"], env=env).exit_code == 1
+    assert runner.invoke(app, ["orgs", "remove-member", "anas", "ines"], env=env).exit_code == 0
+    assert runner.invoke(app, ["orgs", "remove", "anas"], env=env).exit_code == 0
