@@ -250,6 +250,7 @@ def register(app: typer.Typer) -> None:
             if token is not None:
                 typer.echo("first start: created user 'admin'. Its API token, shown only this once:")
                 typer.echo(f"  {token}")
+                typer.echo("  to sign in on the pages, give it a password: campata users passwd admin")
             else:
                 hint = _admin_token_hint(settings)
                 if hint:
