@@ -212,3 +212,40 @@ def test_passwords_and_sessions_are_stored_as_hashes_only(settings: Settings):
     raw = b"".join(p.read_bytes() for p in settings.index_path.parent.glob(settings.index_path.name + "*"))
     for secret in (PASSWORD, session.secret, session.csrf):
         assert secret.encode() not in raw
+
+
+# ---- the corrections WebSocket with the session cookie ---------------------------------------------
+
+from tests.backend.ntrip.conftest import caster, rtcm_frames  # noqa: E402,F401 - fixtures
+
+
+def _relay(settings: Settings, caster, headers: dict[str, str]) -> dict:  # noqa: F811 - the fixture's value
+    import json
+
+    from fastapi import FastAPI
+
+    from campata.api.routes import ntrip
+
+    app = FastAPI()
+    app.state.settings = settings.model_copy(update={"ntrip_casters": caster.address})
+    app.include_router(ntrip.router)
+    with TestClient(app) as client, client.websocket_connect(
+            "/api/ntrip/stream", subprotocols=[ntrip.SUBPROTOCOL], headers=headers) as ws:
+        ws.send_text(json.dumps({"caster": caster.address, "mountpoint": caster.mountpoint,
+                                 "username": caster.username, "password": caster.password}))
+        answer = json.loads(ws.receive_text())
+    app.state.auth_store.close()
+    return answer
+
+
+def test_the_corrections_websocket_takes_the_session_cookie_from_this_origin_only(settings: Settings, caster):  # noqa: F811
+    store = AuthStore.open(settings)
+    store.create_user("ines", Role.INSPECTOR)
+    store.set_password("ines", PASSWORD)
+    session = store.sign_in("ines", PASSWORD, "192.0.2.1", logging.getLogger("campata.auth"))
+    store.close()
+    cookie = {"Cookie": f"{SESSION_COOKIE}={session.secret}"}
+    assert _relay(settings, caster, {**cookie, "Origin": "http://testserver"})["state"] == "streaming"
+    assert _relay(settings, caster, {**cookie, "Origin": "https://evil.example"})["code"] == "unauthorized"
+    assert _relay(settings, caster, cookie)["code"] == "unauthorized"  # no Origin: not a page of this site
+    assert len(caster.requests) == 1
