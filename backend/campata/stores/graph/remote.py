@@ -23,9 +23,11 @@ the server's business (``oxigraph serve --timeout-s``). A graph replace is all-o
 server's PUT is (Oxigraph applies it in one transaction).
 
 Queries from clients (``/sparql``) are sent by a query worker process (:mod:`.query_workers`, reading
-:class:`RemoteEndpoints`): at the deadline the worker is killed, which closes the connection (the
-request is cancelled whatever the server does), and what the worker reads of the answer counts
-against its memory limit.
+:class:`RemoteEndpoints`): at the deadline the worker is killed, which closes the connection, and
+what the worker reads of the answer counts against its memory limit. What the server does with a
+query whose client has gone is the server's: Oxigraph 0.5 goes on evaluating it (oxigraph issue
+#1874), and its ``--timeout-s`` does not stop an evaluation that has no solution yet either
+(measured with 0.5.13 on a cartesian product under ``COUNT`` or an unsatisfiable ``FILTER``).
 """
 
 from __future__ import annotations
