@@ -12,12 +12,15 @@ the members of its scene's organisation and changed by its inspectors and manage
 from __future__ import annotations
 
 import asyncio
+import contextlib
+import contextvars
 import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from datetime import UTC, datetime
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Depends, Query, Request, Response, status
-from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse, StreamingResponse
 from pydantic import BaseModel, Field
 
@@ -128,6 +131,32 @@ holding the thread pool the reads need: the uploads beyond these wait here, in t
 costing nothing, so uploads cannot starve reads."""
 
 
+INGEST_NICE = 10
+"""How much lower the CPU priority of the ingest threads is than that of the threads serving reads,
+in nice(2) steps (Linux schedules each thread by its own nice value): the decoding, resizing and
+encoding of uploads, which run outside the GIL, yield the cores to the reads instead of sharing
+them equally."""
+
+_ingest_executor: ThreadPoolExecutor | None = None
+_ingest_executor_lock = threading.Lock()
+
+
+def _lower_own_priority() -> None:
+    thread = threading.get_native_id()
+    with contextlib.suppress(OSError, AttributeError):  # not Linux, or not allowed: ingest at the same priority
+        os.setpriority(os.PRIO_PROCESS, thread, os.getpriority(os.PRIO_PROCESS, thread) + INGEST_NICE)
+
+
+def _ingest_threads() -> ThreadPoolExecutor:
+    """The process's ingest threads (INGEST_SLOTS of them, at INGEST_NICE lower priority)."""
+    global _ingest_executor
+    with _ingest_executor_lock:
+        if _ingest_executor is None:
+            _ingest_executor = ThreadPoolExecutor(INGEST_SLOTS, thread_name_prefix="campata-ingest",
+                                                  initializer=_lower_own_priority)
+        return _ingest_executor
+
+
 def _ingest_slots(app) -> asyncio.Semaphore:
     slots = getattr(app.state, "ingest_slots", None)
     if slots is None:
@@ -178,7 +207,8 @@ async def create_image(request: Request, response: Response, platform: PlatformD
 
     try:
         async with _ingest_slots(request.app):
-            outcome = await run_in_threadpool(ingest)
+            outcome = await asyncio.get_running_loop().run_in_executor(
+                _ingest_threads(), contextvars.copy_context().run, ingest)
     except ImageRejectedError as exc:
         return _rejected(exc)
     except ClaimTimeoutError as exc:
