@@ -142,27 +142,28 @@ async function refreshNearby(lat: number, lon: number, t: number): Promise<Nearb
 let recorder: SessionRecorder | null = null;
 const sessionUpload = el<HTMLButtonElement>('#session-upload');
 sessionUpload.disabled = true;
-const recorderReady = SessionRecorder.open().then((r) => {
+const recorderReady = SessionRecorder.open({ onFull: () => tell(say.recordingFull) }).then(async (r) => {
   recorder = r;
-  // The latest recording, kept across a reload, can still be uploaded.
-  sessionUpload.disabled = r.lastId === null;
+  // Recordings kept across a reload (or not uploaded before) can still be uploaded.
+  sessionUpload.disabled = (await r.kept()).length === 0;
 }, (error: unknown) => {
   tell(say.recordingUnavailable(error instanceof Error ? error.message : String(error)));
 });
 sessionUpload.addEventListener('click', async () => {
   await recorderReady;
-  const id = recorder?.lastId;
-  if (!recorder || !id) return;
+  if (!recorder) return;
   sessionUpload.disabled = true;
   try {
-    const uploaded = await platform.uploadSession(await recorder.text(id));
-    tell(say.sessionUploaded(uploaded.duration_s, uploaded.id));
-    if (recorder.recording) sessionUpload.disabled = false; // a snapshot: the rest can go later
-    else await recorder.discard(id);
+    // Oldest first; each one the platform has is discarded, the running one is sent as a snapshot.
+    for (const kept of await recorder.kept()) {
+      const uploaded = await platform.uploadSession(await recorder.text(kept.id));
+      tell(say.sessionUploaded(uploaded.duration_s, uploaded.id));
+      if (kept.id !== recorder.current) await recorder.discard(kept.id);
+    }
   } catch (error) {
     tell(say.sessionUploadFailed(error instanceof Error ? error.message : String(error)));
-    sessionUpload.disabled = false;
   }
+  sessionUpload.disabled = (await recorder.kept()).length === 0;
 });
 
 const rtk = new RtkConnection({

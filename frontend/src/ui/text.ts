@@ -132,6 +132,8 @@ export const say = {
   recordingUnavailable: (why: string) => `The session cannot be recorded on this device: ${why}`,
   sessionUploaded: (duration_s: number, id: string) => `Session uploaded (${duration_s.toFixed(0)} s, ${id.slice(0, 12)}).`,
   sessionUploadFailed: (why: string) => `The session was not uploaded: ${why}`,
+  recordingFull: 'The session recording is full (256 MB) and stopped here; upload it to start a new one with the next AR session.',
+  recordingsPruned: (n: number) => `${n} old session recording${n === 1 ? ' was' : 's were'} deleted from this device to make room (never uploaded).`,
   correction: {
     offset: (dz_m: number, dyaw_deg: number) => `${dz_m >= 0 ? '+' : '−'}${Math.abs(dz_m).toFixed(2)} m, ${dyaw_deg >= 0 ? '+' : '−'}${Math.abs(dyaw_deg).toFixed(1)}° (not saved)`,
     saving: 'Saving the correction…',
