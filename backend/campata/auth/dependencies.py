@@ -46,6 +46,7 @@ __all__ = [
     "ensure_first_admin",
     "get_auth_store",
     "require_role",
+    "same_origin",
     "websocket_user",
 ]
 
@@ -112,7 +113,7 @@ _INVALID_SESSION_MESSAGES = {
 }
 
 
-def _same_origin(connection: HTTPConnection) -> bool:
+def same_origin(connection: HTTPConnection) -> bool:
     """Whether the request's ``Origin`` (when a browser sent one) names this very host."""
     origin = connection.headers.get("origin")
     if origin is None:
@@ -131,7 +132,7 @@ def session_user(connection: HTTPConnection, auth: AuthStore, *, write: bool) ->
         raise _unauthorized(_INVALID_SESSION_MESSAGES[error.reason], "invalid_token") from None
     if write:
         presented = connection.headers.get(CSRF_HEADER)
-        if not presented or not auth.csrf_matches(csrf_digest, presented) or not _same_origin(connection):
+        if not presented or not auth.csrf_matches(csrf_digest, presented) or not same_origin(connection):
             raise HTTPException(
                 status.HTTP_403_FORBIDDEN,
                 detail=f"a change made with the session cookie needs the page's {CSRF_HEADER} header "
@@ -168,7 +169,7 @@ def websocket_user(websocket: HTTPConnection, token: str | None) -> User | None:
             return auth.authenticate(token)
         except InvalidTokenError:
             return None
-    if SESSION_COOKIE in websocket.cookies and websocket.headers.get("origin") and _same_origin(websocket):
+    if SESSION_COOKIE in websocket.cookies and websocket.headers.get("origin") and same_origin(websocket):
         try:
             return auth.authenticate_session(websocket.cookies[SESSION_COOKIE])[0]
         except InvalidSessionError:

@@ -249,3 +249,13 @@ def test_the_corrections_websocket_takes_the_session_cookie_from_this_origin_onl
     assert _relay(settings, caster, {**cookie, "Origin": "https://evil.example"})["code"] == "unauthorized"
     assert _relay(settings, caster, cookie)["code"] == "unauthorized"  # no Origin: not a page of this site
     assert len(caster.requests) == 1
+
+
+def test_another_sites_page_cannot_sign_the_browser_in(app_client):
+    client, _ = app_client
+    forged = client.post("/api/auth/session", json={"name": "mara", "password": PASSWORD},
+                         headers={"Origin": "https://evil.example"})
+    assert forged.status_code == 403 and SESSION_COOKIE not in forged.headers.get("set-cookie", "")
+    own = client.post("/api/auth/session", json={"name": "mara", "password": PASSWORD},
+                      headers={"Origin": "https://testserver"})
+    assert own.status_code == 200

@@ -4,7 +4,9 @@
   (:data:`~campata.auth.dependencies.SESSION_COOKIE`: HttpOnly, Secure, SameSite=Strict, Path=/)
   and the CSRF cookie (:data:`CSRF_COOKIE`: readable by the page, which sends its value back in
   the ``X-CSRF-Token`` header of every write: a double-submit the server checks against the
-  session's own token); answers the user. A wrong name or password is 401 with the same message
+  session's own token); answers the user. Refused (403) when a browser sends it from another
+  site's page (its ``Origin``), which could otherwise sign a visitor in to an account of the other
+  site's choosing. A wrong name or password is 401 with the same message
   for both; too many failures for one name or from one address is 429 with ``Retry-After``
   (:class:`campata.auth.store.SessionPolicy`). Each failure is logged with the name and the
   address, never the password.
@@ -20,11 +22,11 @@ from __future__ import annotations
 
 import logging
 
-from fastapi import APIRouter, Request, Response, status
+from fastapi import APIRouter, HTTPException, Request, Response, status
 from pydantic import BaseModel, Field
 
 from campata.api.routes.users import UserPublic, answers
-from campata.auth.dependencies import SESSION_COOKIE, AuthStoreDep, SignedInUser
+from campata.auth.dependencies import SESSION_COOKIE, AuthStoreDep, SignedInUser, same_origin
 
 log = logging.getLogger("campata.auth")
 
@@ -64,6 +66,8 @@ def _clear(response: Response) -> None:
 @router.post("/session", responses={401: {"description": "Wrong user name or password."},
                                     429: {"description": "Too many failed sign-ins; see Retry-After."}})
 def create_session(body: SignInCreate, request: Request, response: Response, auth: AuthStoreDep) -> SessionPublic:
+    if not same_origin(request):  # another site's page signing the browser in to an account of its choice
+        raise HTTPException(status.HTTP_403_FORBIDDEN, detail="sign in from the platform's own pages")
     with answers():
         session = auth.sign_in(body.name, body.password, _client(request), log)
     max_age = int(auth.policy.lifetime.total_seconds())
