@@ -8,16 +8,22 @@ acknowledged photo, the nearby models and a SPARQL query, and a few IFC files ar
 parsed. All clients are coroutines of one asyncio loop in this process (its CPU time is printed:
 it shares the two cores with the server).
 
+Each reader is a viewer of its own and sends its next read as soon as the last is answered
+(``--pause-s`` adds a pause between reads, as a person browsing would): back to back, the mean read
+latency is the number of readers over the reads per second, whatever the server does per read.
+
 Printed and written to ``bench/out/load.json``: throughput and p50/p95/p99 latency per route, the
-server's resident memory (its process and its children) sampled every second, and the check made
-afterwards: every acknowledged upload is readable through the API and, once the server is stopped,
-``fsck`` is clean and each photo is in the graph once (one ``dcterms:dateSubmitted``).
+server's resident memory (its process and its children) sampled every second, each read route's
+server CPU time and latency when sent alone afterwards (``--alone-requests`` one at a time: the
+cost of a read without queueing), and the check made afterwards: every acknowledged upload is
+readable through the API and, once the server is stopped, ``fsck`` is clean and each photo is in
+the graph once (one ``dcterms:dateSubmitted``).
 
 Targets (issue 15): read p95 under load <= 200 ms; server memory flat after the first minute of a
 10-minute run (``--duration 600``); ingest still >= 20 photos/s at 4 MP; nothing lost or duplicated.
 
 Run: ``make bench-load`` or ``.venv/bin/python -m bench.load [--duration S] [--uploaders N]
-[--readers N] [--ifc N]``.
+[--readers N] [--ifc N] [--pause-s S] [--alone-requests N]``.
 """
 
 from __future__ import annotations
@@ -77,6 +83,21 @@ def _unique(source: bytes, n: int) -> bytes:
         source[source.index(b'"', at) + 1:]
 
 
+READ_ROUTES = ("scenes", "photos", "thumbnail", "nearby", "sparql")
+
+
+def _timer(rec: "Recorder"):
+    """A ``timed`` that records into ``rec`` (the reads-alone phase)."""
+
+    async def time_it(client: httpx.AsyncClient, route: str, method: str, url: str, **kw):
+        t0 = time.perf_counter()
+        r = await client.request(method, url, **kw)
+        rec.add(route, time.perf_counter() - t0, r.status_code, r.status_code < 300)
+        return r
+
+    return time_it
+
+
 class Recorder:
     def __init__(self) -> None:
         self.latencies: dict[str, list[float]] = {}
@@ -128,30 +149,39 @@ async def _run(base: str, tokens: dict[str, str], scene_id: str, photos: list[by
                 sha = r.json()["id"]
                 acknowledged[sha] = acknowledged.get(sha, 0) + 1
 
+    def read_once(client: httpx.AsyncClient, route: str, headers: dict, rng: random.Random, time_it=None):
+        """One read of ``route`` (None when there is nothing to read yet)."""
+        time_it = time_it or timed
+        if route == "scenes":
+            return time_it(client, "GET /api/scenes", "GET", "/api/scenes", headers=headers)
+        if route == "photos":
+            return time_it(client, "GET /api/images?scene_id", "GET", "/api/images",
+                           params={"scene_id": scene_id, "limit": 50}, headers=headers)
+        if route == "thumbnail":
+            if not acknowledged:
+                return None
+            sha = rng.choice(list(acknowledged))
+            return time_it(client, "GET /api/images/{id}/file/thumbnail", "GET", f"/api/images/{sha}/file/thumbnail",
+                           headers=headers)
+        if route == "nearby":
+            return time_it(client, "GET /api/models/nearby", "GET", "/api/models/nearby",
+                           params={"lat": 40.8700, "lon": 14.2400, "radius_m": 500}, headers=headers)
+        return time_it(client, "POST /sparql", "POST", "/sparql", headers=headers, data={
+            "query": "SELECT ?img ?t WHERE { GRAPH ?g { ?img <http://purl.org/dc/terms/dateSubmitted> ?t } }"
+                     " ORDER BY DESC(?t) LIMIT 20"})
+
     async def reader(client: httpx.AsyncClient, k: int) -> None:
-        headers = {"Authorization": f"Bearer {tokens['viewer']}"}
+        # each reader is a person of their own: /sparql bounds the queries one user runs at once
+        headers = {"Authorization": f"Bearer {tokens['viewers'][k % len(tokens['viewers'])]}"}
         rng = random.Random(k)
-        routes = ["scenes", "photos", "thumbnail", "nearby", "sparql"]
         i = k
         while not stop.is_set():
-            route = routes[i % len(routes)]
+            read = read_once(client, READ_ROUTES[i % len(READ_ROUTES)], headers, rng)
             i += 1
-            if route == "scenes":
-                await timed(client, "GET /api/scenes", "GET", "/api/scenes", headers=headers)
-            elif route == "photos":
-                await timed(client, "GET /api/images?scene_id", "GET", "/api/images",
-                            params={"scene_id": scene_id, "limit": 50}, headers=headers)
-            elif route == "thumbnail" and acknowledged:
-                sha = rng.choice(list(acknowledged))
-                await timed(client, "GET /api/images/{id}/file/thumbnail", "GET",
-                            f"/api/images/{sha}/file/thumbnail", headers=headers)
-            elif route == "nearby":
-                await timed(client, "GET /api/models/nearby", "GET", "/api/models/nearby",
-                            params={"lat": 40.8700, "lon": 14.2400, "radius_m": 500}, headers=headers)
-            elif route == "sparql":
-                await timed(client, "POST /sparql", "POST", "/sparql", headers=headers, data={
-                    "query": "SELECT ?img ?t WHERE { GRAPH ?g { ?img <http://purl.org/dc/terms/dateSubmitted> ?t } }"
-                             " ORDER BY DESC(?t) LIMIT 20"})
+            if read is not None:
+                await read
+            if args.pause_s > 0:
+                await asyncio.sleep(args.pause_s)
 
     async def ifc_uploads(client: httpx.AsyncClient) -> None:
         headers = {"Authorization": f"Bearer {tokens['manager']}"}
@@ -182,9 +212,21 @@ async def _run(base: str, tokens: dict[str, str], scene_id: str, photos: list[by
         # every acknowledged upload is readable through the API
         missing = 0
         for sha in acknowledged:
-            r = await client.get(f"/api/images/{sha}", headers={"Authorization": f"Bearer {tokens['viewer']}"})
+            r = await client.get(f"/api/images/{sha}", headers={"Authorization": f"Bearer {tokens['viewers'][0]}"})
             missing += r.status_code != 200
-    return {"wall_s": wall, "routes": rec.table(wall), "acknowledged": len(acknowledged),
+        # the same reads alone, one at a time: what each costs the server without queueing behind others
+        alone: dict[str, dict] = {}
+        headers = {"Authorization": f"Bearer {tokens['viewers'][0]}"}
+        for route in READ_ROUTES:
+            quiet = Recorder()
+            cpu_before = _cpu_s(server_pid)
+            for _ in range(args.alone_requests):
+                read = read_once(client, route, headers, random.Random(1), time_it=_timer(quiet))
+                await read
+            (name, values), = quiet.latencies.items()
+            alone[name] = {"server_cpu_ms": 1000 * (_cpu_s(server_pid) - cpu_before) / len(values),
+                           "p50_ms": float(np.percentile(1000 * np.array(values), 50))}
+    return {"wall_s": wall, "routes": rec.table(wall), "reads_alone": alone, "acknowledged": len(acknowledged),
             "acknowledged_twice": sum(1 for v in acknowledged.values() if v > 1), "missing_through_api": missing,
             "memory_kib": memory, "server_cpu_s": _cpu_s(server_pid) - cpu0,
             "client_cpu_s": time.process_time() - client0, "acknowledged_hashes": sorted(acknowledged)}
@@ -216,6 +258,10 @@ def main() -> None:
     parser.add_argument("--uploaders", type=int, default=30)
     parser.add_argument("--readers", type=int, default=30)
     parser.add_argument("--ifc", type=int, default=3)
+    parser.add_argument("--pause-s", type=float, default=0.0,
+                        help="each reader's pause between two reads (0: back to back, the heaviest load)")
+    parser.add_argument("--alone-requests", type=int, default=20,
+                        help="requests per read route afterwards, one at a time, for each route's own cost")
     args, _ = parser.parse_known_args()
     shared = Path(os.environ.get("CAMPATA_SHARED_DATA", ROOT.parent / "shared" / "data"))
     ifc = (shared / HOUSE).read_bytes()
@@ -229,7 +275,7 @@ def main() -> None:
         from campata.index import open_index
 
         settings = Settings(data_dir=data_dir)
-        _, viewer = create_user_with_token(settings, "reader", Role.VIEWER)
+        viewers = [create_user_with_token(settings, f"reader{k}", Role.VIEWER)[1] for k in range(args.readers)]
         _, manager = create_user_with_token(settings, "office", Role.MANAGER)
         index = open_index(settings.index_path)
         scene_id = index.list_scenes()[0].id
@@ -253,7 +299,7 @@ def main() -> None:
                     raise RuntimeError("the server did not start")
                 time.sleep(0.2)
             load_before = os.getloadavg()[0]
-            tokens = {"inspector": inspector, "viewer": viewer, "manager": manager}
+            tokens = {"inspector": inspector, "viewers": viewers, "manager": manager}
             print(f"running {args.uploaders} uploaders, {args.readers} readers and {args.ifc} IFC uploads for"
                   f" {args.duration:g} s ...", flush=True)
             result = asyncio.run(_run(base, tokens, scene_id, photos, ifc, args, server.pid))
@@ -276,6 +322,7 @@ def _report(result: dict, args, origin: str, load_before: float) -> None:
     after_minute = [kib for t, kib in memory if t >= 60.0]
     summary = {
         "benchmark": "load", "duration_s": args.duration, "uploaders": args.uploaders, "readers": args.readers,
+        "reader_pause_s": args.pause_s,
         "ifc_uploads": args.ifc, "photo_size_px": list(SIZE), "photo_source": origin,
         "photos_acknowledged_per_s": result["acknowledged"] / result["wall_s"],
         "worst_read_p95_ms": worst_read_p95, "target_read_p95_ms": TARGET_READ_P95_MS,
@@ -303,6 +350,14 @@ def _report(result: dict, args, origin: str, load_before: float) -> None:
           f" {TARGET_PHOTOS_PER_S:g}/s: {'met' if summary['photos_acknowledged_per_s'] >= TARGET_PHOTOS_PER_S else 'NOT met'})")
     print(f"  worst read p95 {worst_read_p95:.0f} ms (target <= {TARGET_READ_P95_MS:g} ms:"
           f" {'met' if worst_read_p95 <= TARGET_READ_P95_MS else 'NOT met'})")
+    reads_per_s = sum(r["per_s"] for r in reads)
+    if reads_per_s > 0 and args.pause_s == 0:
+        # Little's law for readers that send their next read as soon as the last is answered
+        print(f"  {args.readers} readers back to back at {reads_per_s:.0f} reads/s: a mean read latency of"
+              f" {1000 * args.readers / reads_per_s:.0f} ms follows from the throughput alone (readers / reads per s)")
+    print(f"  reads alone afterwards, one at a time ({args.alone_requests} each): "
+          + ", ".join(f"{name.split(' ', 1)[1]} {r['server_cpu_ms']:.1f} ms server CPU / {r['p50_ms']:.0f} ms p50"
+                      for name, r in result["reads_alone"].items()))
     if memory:
         marks = [f"{t:.0f}s {k / 1024:.0f}" for t, k in memory[:: max(1, len(memory) // 10)]]
         print(f"  server memory (MiB, process and children): {', '.join(marks)}; max {summary['server_rss_mib_max']:.0f}")
