@@ -25,6 +25,8 @@ from typing import Annotated
 
 import typer
 
+from campata.auth.schema import DEFAULT_ORGANISATION
+
 JPEG_SUFFIXES = {".jpg", ".jpeg", ".jpe", ".jfif"}
 
 
@@ -54,6 +56,8 @@ def register(app: typer.Typer) -> None:
         scene: Annotated[str | None, typer.Option(
             "--scene", help="Scene name (created when missing). Default: chosen per photo by proximity, "
                             "else the inbox.")] = None,
+        organisation: Annotated[str, typer.Option(
+            "--organisation", "-o", help="With --scene: the organisation of the scene.")] = DEFAULT_ORGANISATION,
         author: Annotated[str | None, typer.Option(help="Author recorded for the photos (default: your login).")] = None,
         max_distance_m: Annotated[float, typer.Option(
             "--max-distance-m", min=0.0,
@@ -82,7 +86,10 @@ def register(app: typer.Typer) -> None:
         who = author or getpass.getuser()
         with _platform(Settings()) as platform:
             if scene is not None:
-                target, created = scene_service.ensure_scene(platform, scene)
+                from campata.commands.platform import _check_organisation
+
+                _check_organisation(organisation)
+                target, created = scene_service.ensure_scene(platform, scene, organisation)
                 target_id: str | None = target.id
                 typer.echo(f"{'created' if created else 'using'} scene '{target.name}' ({target.id}); "
                            f"{len(photos)} photo(s) under {directory}")

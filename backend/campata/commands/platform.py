@@ -18,6 +18,7 @@ from typing import Annotated
 import typer
 
 from campata.config import InsecureSettingsError, Settings, check_secrets
+from campata.auth.schema import DEFAULT_ORGANISATION
 
 
 def _fail(message: str) -> typer.Exit:
@@ -80,8 +81,9 @@ def _describe(model) -> str:
 
 
 def import_path(platform, path: Path, scene_name: str, *, name: str | None = None,
-                georeference: dict | None = None) -> object:
-    """Import a local IFC file into the named scene (created when missing) and parse it now."""
+                georeference: dict | None = None, organisation: str = DEFAULT_ORGANISATION) -> object:
+    """Import a local IFC file into the named scene of ``organisation`` (created when missing) and
+    parse it now."""
     from campata.services import models as model_service
     from campata.services import scenes as scene_service
     from campata.services.uploads import spool_file
@@ -89,7 +91,7 @@ def import_path(platform, path: Path, scene_name: str, *, name: str | None = Non
     with open(path, "rb") as f:
         received = spool_file(f, platform.tmp_dir, platform.settings.max_ifc_upload_bytes, path.name)
     try:
-        scene, created = scene_service.ensure_scene(platform, scene_name)
+        scene, created = scene_service.ensure_scene(platform, scene_name, organisation)
     except BaseException:
         received.discard()
         raise
@@ -220,6 +222,19 @@ def _admin_token_hint(settings: Settings) -> str | None:
     return (f"note: no admin has an active API token; issue one with\n  campata tokens create {admins[0]}")
 
 
+def _check_organisation(organisation: str) -> None:
+    """Exit with a message unless ``organisation`` exists (``campata orgs list``)."""
+    from campata.auth import AuthStore, OrganisationNotFoundError
+
+    store = AuthStore.open(Settings())
+    try:
+        store.get_organisation(organisation)
+    except OrganisationNotFoundError as e:
+        raise _fail(f"{e}: create it with 'campata orgs add'") from None
+    finally:
+        store.close()
+
+
 def register(app: typer.Typer) -> None:
     @app.command()
     def serve(
@@ -319,6 +334,8 @@ def register(app: typer.Typer) -> None:
         alt: Annotated[float | None, typer.Option(help="Height of the model origin above MSL, m.")] = None,
         azimuth: Annotated[float | None, typer.Option(help="Azimuth of the model +Y axis, deg from N.")] = None,
         name: Annotated[str | None, typer.Option(help="Display name (default: file name).")] = None,
+        organisation: Annotated[str, typer.Option(
+            "--organisation", "-o", help="The organisation of the scene.")] = DEFAULT_ORGANISATION,
     ) -> None:
         """Import an IFC file into a scene, optionally with its georeference, and parse it."""
         from campata.services import models as model_service
@@ -331,7 +348,8 @@ def register(app: typer.Typer) -> None:
         except PlatformError as e:
             raise _fail(str(e)) from None
         with _platform(Settings()) as platform:
-            import_path(platform, file, scene, name=name, georeference=georef)
+            _check_organisation(organisation)
+            import_path(platform, file, scene, name=name, georeference=georef, organisation=organisation)
 
     @app.command("rebuild-graph")
     def rebuild_graph_command() -> None:

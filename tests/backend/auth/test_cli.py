@@ -150,3 +150,25 @@ def test_organisations_members_and_passwords_from_the_shell(runner: CliRunner, e
     assert runner.invoke(app, ["orgs", "remove", "default"], env=env).exit_code == 1
     assert runner.invoke(app, ["orgs", "remove-member", "anas", "ines"], env=env).exit_code == 0
     assert runner.invoke(app, ["orgs", "remove", "anas"], env=env).exit_code == 0
+
+
+from tests.backend.services.helpers import viaduct_ifc  # noqa: E402,F401 - fixture
+
+
+def test_an_import_goes_to_the_scene_of_the_organisation_named(runner: CliRunner, env, settings: Settings,
+                                                               viaduct_ifc):  # noqa: F811 - the fixture
+    unknown = runner.invoke(app, ["import-ifc", str(viaduct_ifc), "--scene", "Ponte", "-o", "no-such-org"],
+                            env={**env, "CAMPATA_JOBS_ISOLATED": "false"})
+    assert unknown.exit_code == 1 and "no organisation 'no-such-org'" in unknown.output
+    assert runner.invoke(app, ["orgs", "add", "anas", "--title", "ANAS S.p.A."], env=env).exit_code == 0
+    imported = runner.invoke(app, ["import-ifc", str(viaduct_ifc), "--scene", "Ponte", "-o", "anas"],
+                             env={**env, "CAMPATA_JOBS_ISOLATED": "false"})
+    assert imported.exit_code == 0, imported.output
+    from campata.index import open_index
+
+    index = open_index(settings.index_path)
+    try:
+        (scene,) = index.list_scenes()
+        assert (scene.name, scene.organisation, scene.model_count) == ("Ponte", "anas", 1)
+    finally:
+        index.close()
