@@ -13,6 +13,9 @@
  * - Page memory once the demo viaduct is shown (the target's JS heap + wasm): the page's JS heap
  *   (CDP), the parsing worker's JS heap and web-ifc's wasm memory (asked of the worker), and the
  *   renderer processes' resident memory (all of the page, with SwiftShader's GPU buffers).
+ * - Replay speed: a ten-minute viaduct session (1 Hz receiver) and a six-minute 5 Hz one through
+ *   the page with a screenshot every 30 s, as `npm run replay-page` takes them: the wall time of
+ *   the replay itself and of the whole run (opening the page, connecting, starting AR included).
  *
  *     cd frontend && npx tsx scripts/bench-ar.ts [--seconds 60]
  */
@@ -78,6 +81,28 @@ function api(platform: RunningPlatform): Api {
  * adds the replay's own delivery of a second of frames over DevTools). A second visit when given
  * the first one's context.
  */
+interface ReplaySpeed { scenario: string; session_s: number; frames: number; receiver_records: number; screenshots: number; replay_s: number; whole_run_s: number; real_time_factor: number }
+
+/** One simulated session through the page with a screenshot every 30 s, timed. */
+async function replaySpeed(browser: Browser, platform: RunningPlatform, scenario: string, seconds: number): Promise<ReplaySpeed> {
+  const { records } = await simulate(scenario, 1, seconds);
+  const times = records.filter((r) => r.type === 'xr').map((r) => r.t);
+  const session_s = times[times.length - 1]! - times[0]!;
+  const shots: number[] = [];
+  for (let t = times[0]! + 30; t <= times[times.length - 1]!; t += 30) shots.push(t);
+  const started = Date.now();
+  const replay = await PageReplay.open(browser, { baseURL: platform.url, token: platform.token, screenshotsAt: shots, onScreenshot: () => undefined });
+  await replay.connectAndStart();
+  const replayStarted = Date.now();
+  const frames = await replay.run(records);
+  const replay_s = (Date.now() - replayStarted) / 1000;
+  await replay.close();
+  return {
+    scenario, session_s, frames: frames.length, receiver_records: records.filter((r) => r.type === 'ble').length, screenshots: shots.length,
+    replay_s, whole_run_s: (Date.now() - started) / 1000, real_time_factor: session_s / replay_s,
+  };
+}
+
 async function timeToModel(browser: Browser, platform: RunningPlatform, records: SessionRecord[], context?: BrowserContext): Promise<{ ms: number; wall_ms: number; replay: PageReplay }> {
   const page = await PageReplay.open(browser, { baseURL: platform.url, token: platform.token, context });
   await page.connectAndStart();
@@ -114,7 +139,7 @@ async function main(): Promise<void> {
     results.demo_model_ready_ms = { cold: cold.ms, cached: cached.ms, wall_cold: cold.wall_ms, wall_cached: cached.wall_ms };
 
     // 2. Frame cost and 3. memory: a whole session with the demo viaduct shown.
-    const replay = await PageReplay.open(browser, { baseURL: platform.url, token: platform.token });
+    const replay = await PageReplay.open(browser, { baseURL: platform.url, token: platform.token, drawEveryFrame: true });
     await replay.connectAndStart();
     const frames = await replay.run(records);
     const costs = await replay.page.evaluate(() => {
@@ -137,13 +162,16 @@ async function main(): Promise<void> {
     }
     results.frame_main_thread_ms = { frames: costs.length, p50: percentile(costs, 50), p95: percentile(costs, 95), p99: percentile(costs, 99), max: Math.max(...costs) };
     results.frame_callbacks_with_render_ms = { frames: steps.length, p50: percentile(steps, 50), p95: percentile(steps, 95), max: Math.max(...steps) };
-    results.replay = { frames: frames.length, wall_s_xr: replay.timing.xr_ms / 1000, wall_s_receiver: replay.timing.ble_ms / 1000 };
+
     const parserWasm = (parser?.wasm_bytes ?? 0) / 2 ** 20, parserHeap = (parser?.jsHeap_bytes ?? 0) / 2 ** 20;
     results.memory_mb = {
       page_js_heap: heap / 2 ** 20, parser_worker_js_heap: parserHeap, parser_wasm: parserWasm,
       page_total: heap / 2 ** 20 + parserHeap + parserWasm, renderer_processes_rss: rendererRss / 2 ** 20,
     };
     await replay.close();
+
+    // 4. Replay speed.
+    results.replay_speed = [await replaySpeed(browser, platform, 'viaduct', 600), await replaySpeed(browser, platform, 'open-sky-5hz', 360)];
 
     // The largest IFC of the shared data, at the same site, alone in range.
     const file = await largestIfc(join(SHARED, 'ifc'));
@@ -174,6 +202,7 @@ async function main(): Promise<void> {
     frame_main_thread_ms: { frames: number; p50: number; p95: number; p99: number; max: number };
     frame_callbacks_with_render_ms: { p50: number; p95: number; max: number };
     memory_mb: { page_js_heap: number; parser_worker_js_heap: number; parser_wasm: number; page_total: number; renderer_processes_rss: number };
+    replay_speed: ReplaySpeed[];
   };
   console.log('AR page (headless Chromium, SwiftShader, this machine)');
   console.log(`  demo viaduct ready after the first fix, in the page: cold ${r.demo_model_ready_ms.cold} ms (target <= 2500), cached ${r.demo_model_ready_ms.cached} ms (target <= 500); ` +
@@ -184,6 +213,10 @@ async function main(): Promise<void> {
   console.log(`  memory with the demo viaduct shown: JS heap + wasm ${f(r.memory_mb.page_total)} MB (target <= 300): page JS heap ${f(r.memory_mb.page_js_heap)}, ` +
     `parser worker JS heap ${f(r.memory_mb.parser_worker_js_heap)}, web-ifc wasm ${f(r.memory_mb.parser_wasm)} MB; renderer processes resident ${f(r.memory_mb.renderer_processes_rss)} MB ` +
     '(also SwiftShader\'s software GPU buffers, which a phone keeps on its GPU)');
+  for (const s of r.replay_speed) {
+    console.log(`  replay of a ${(s.session_s / 60).toFixed(1)}-minute ${s.scenario} session (${s.frames} XR frames, ${s.receiver_records} receiver records, ${s.screenshots} screenshots): ` +
+      `${f(s.replay_s)} s, ${s.real_time_factor.toFixed(1)}x real time (a ten-minute session: target well under a minute); whole run with page start ${f(s.whole_run_s)} s`);
+  }
   const out = resolve('../bench/out');
   await mkdir(out, { recursive: true });
   await writeFile(join(out, 'ar_page.json'), `${JSON.stringify(results, null, 2)}\n`);

@@ -65,11 +65,13 @@ async function main(argv: string[]): Promise<number> {
       },
     });
     await replay.connectAndStart();
+    const runStarted = Date.now();
     const result = await replay.run(session.records);
+    const run_s = (Date.now() - runStarted) / 1000;
     await replay.close();
     const last = result[result.length - 1];
     const summary = {
-      session: file, frames: result.length, wall_s: (Date.now() - started) / 1000,
+      session: file, frames: result.length, wall_s: (Date.now() - started) / 1000, run_s,
       xr_s: replay.timing.xr_ms / 1000, receiver_s: replay.timing.ble_ms / 1000,
       registered_at_s: result.find((f) => f.matrix_xrToEnu)?.t ?? null,
       final: last ? { t: last.t, mode: last.mode, indicator: last.indicator, reason: last.reason, models: Object.keys(last.models) } : null,

@@ -7,8 +7,8 @@
  * screenshots at the times asked for.
  *
  * Records go in file order, as `campata-replay` feeds them: `xr` -> one animation frame with that
- * pose at that time; `ble` -> the value answers the page's pending read at that time (the harness
- * waits until the page has it); `reset` -> the runtime recenters, so the page sees a reference
+ * pose at that time; `ble` -> the value answers the page's read at that time (the runtime waits
+ * until the page has it); `reset` -> the runtime recenters, so the page sees a reference
  * space reset in the next frame; `capture` -> at that time the inspector presses the shutter
  * (the harness waits until the page has the photo queued, or says why not; results in
  * `captures`); `fix` records are not fed (the page decodes the receiver's bytes).
@@ -17,10 +17,11 @@
 import { build } from 'vite';
 import { fileURLToPath } from 'node:url';
 import type { Browser, BrowserContext, Page } from '@playwright/test';
-import type { SessionRecord, XrRecord } from '../../src/session/types.ts';
+import type { SessionRecord } from '../../src/session/types.ts';
 import type { FrameState } from '../../src/xr/diagnostics.ts';
 import type { CaptureResult } from '../../src/capture/photo-capture.ts';
 import { EmulatedReceiver, NUS_RECEIVER, NUS_TX } from '../support/emulated-receiver.ts';
+import { playRow, readValues } from './play-rows.ts';
 
 export interface ReplayFrame extends FrameState {
   /** The page's frame counter after this record (one more than before when the page drew it). */
@@ -40,6 +41,11 @@ export interface ReplayOptions {
   onFrame?: (frame: ReplayFrame) => void;
   /** Stop after this session time (s). */
   until_s?: number;
+  /**
+   * Draw every frame, as a device does (to measure what a frame costs). By default only the frames
+   * the harness hands back at draw: before each screenshot and shutter press and at the end of `run`.
+   */
+  drawEveryFrame?: boolean;
   /** Open the page in this browser context (its IndexedDB cache, a second visit) instead of a new one; it stays open. */
   context?: BrowserContext;
 }
@@ -69,7 +75,8 @@ function runtimeScript(): Promise<string> {
 }
 
 const FRAME_PROBE = '{ ...(window.campataAr.frame ?? {}), frames: window.campataAr.frames }';
-const BLE_TIMEOUT_MS = 15_000;
+/** How long the replay waits for the page to read a receiver value, and for its model loads. */
+const PLAY_LIMITS = { read_ms: 15_000, background_ms: 120_000 };
 const CAPTURE_TIMEOUT_MS = 30_000;
 
 /** A shutter press replayed from a `capture` record: the page's result, or why it failed. */
@@ -80,6 +87,8 @@ export class PageReplay {
   timing = { xr_ms: 0, ble_ms: 0 };
   /** The `capture` records replayed so far, in order. */
   readonly captures: ReplayedCapture[] = [];
+  /** Whether the page's receiver reads wait at the runtime's gate (from the first `run` on). */
+  private gated = false;
   private constructor(
     readonly context: BrowserContext,
     readonly page: Page,
@@ -120,68 +129,61 @@ export class PageReplay {
     await page.waitForFunction(() => document.body.classList.contains('in-ar'), undefined, { polling: 50 });
   }
 
-  /** Replays the records; returns the page's state after every XR record. */
+  /**
+   * Replays the records; returns the page's state after every XR record. The receiver values go
+   * into the emulated receiver's queue up front and the page's reads of them wait at the runtime's
+   * gate, so a stretch of the session up to the next screenshot or shutter press plays in one call.
+   */
   async run(records: readonly SessionRecord[]): Promise<ReplayFrame[]> {
     const page = this.page;
     const frames: ReplayFrame[] = [];
     const shots = [...(this.options.screenshotsAt ?? [])].sort((a, b) => a - b);
-    let pendingXr: XrRecord[] = [];
-    let delivered = await page.evaluate(() => window.__campataReplay.bleDelivered);
-
+    const until = this.options.until_s;
+    const end = records.findIndex((r) => until !== undefined && r.type !== 'meta' && r.t > until);
+    const chosen = end < 0 ? records : records.slice(0, end);
     const timing = { xr_ms: 0, ble_ms: 0 };
     this.timing = timing;
-    const flushXr = async (): Promise<void> => {
-      const started = Date.now();
-      while (pendingXr.length) {
-        // Up to the next screenshot time, so the shot shows exactly that frame.
-        let n = pendingXr.length;
-        if (shots.length) {
-          const k = pendingXr.findIndex((r) => r.t >= shots[0]!);
-          if (k >= 0) n = k + 1;
-        }
-        const chunk = pendingXr.splice(0, n);
-        const rows = chunk.map((r) => [r.t, r.position.x, r.position.y, r.position.z, r.orientation.x, r.orientation.y, r.orientation.z, r.orientation.w, r.emulated_position ? 1 : 0]);
-        const out = (await page.evaluate(([rows, probe]) => window.__campataReplay.runXr(rows as number[][], probe as string), [rows, FRAME_PROBE] as const)) as ReplayFrame[];
-        for (const f of out) {
-          frames.push(f);
-          this.options.onFrame?.(f);
-        }
-        const last = chunk[chunk.length - 1]!;
-        if (shots.length && last.t >= shots[0]!) {
-          const t = shots.shift()!;
-          const png = await page.screenshot({ animations: 'disabled', caret: 'hide' });
-          await this.options.onScreenshot?.(t, png);
-          while (shots.length && shots[0]! <= last.t) shots.shift();
-        }
-      }
-      timing.xr_ms += Date.now() - started;
-    };
 
-    for (const r of records) {
-      if (this.options.until_s !== undefined && r.type !== 'meta' && r.t > this.options.until_s) break;
-      if (r.type === 'xr') {
-        pendingXr.push(r);
-        continue;
+    let rows: number[][] = [];
+    const flush = async (): Promise<void> => {
+      if (!rows.length) return;
+      // Rows and frames cross DevTools as JSON text: Playwright checks a structured value node by node.
+      const played = JSON.parse(await page.evaluate(
+        async ([r, probe, limits, draw]) => JSON.stringify(await window.__campataReplay.play(JSON.parse(r) as number[][], probe, limits, draw)),
+        [JSON.stringify(rows), FRAME_PROBE, PLAY_LIMITS, this.options.drawEveryFrame ? 'every' : 'last'] as const,
+      )) as { frames: ReplayFrame[]; xr_ms: number; ble_ms: number };
+      rows = [];
+      timing.xr_ms += played.xr_ms;
+      timing.ble_ms += played.ble_ms;
+      for (const f of played.frames) {
+        frames.push(f);
+        this.options.onFrame?.(f);
       }
-      if (r.type !== 'ble' && r.type !== 'reset' && r.type !== 'capture') continue;
-      await flushXr();
+    };
+    if (!this.gated) {
+      await page.evaluate((uuid) => window.__campataReplay.gateReads(uuid), NUS_TX);
+      this.gated = true;
+    }
+    this.receiver.feed(NUS_TX, readValues(chosen));
+    for (const r of chosen) {
       if (r.type === 'capture') {
+        await flush();
         await this.press(r.id, r.t);
         continue;
       }
-      if (r.type === 'reset') {
-        await page.evaluate(() => window.__campataReplay.recenter());
-        continue;
+      const row = playRow(r);
+      if (!row) continue;
+      rows.push(row);
+      if (r.type === 'xr' && shots.length && r.t >= shots[0]!) {
+        // The shot shows exactly the first frame at or after its time.
+        await flush();
+        const t = shots.shift()!;
+        const png = await page.screenshot({ animations: 'disabled', caret: 'hide' });
+        await this.options.onScreenshot?.(t, png);
+        while (shots.length && shots[0]! <= r.t) shots.shift();
       }
-      const bleStarted = Date.now();
-      await page.evaluate((ms) => window.__campataReplay.setTime(ms), r.t * 1000);
-      this.receiver.feed(NUS_TX, [new Uint8Array(Buffer.from(r.data, 'base64'))]);
-      delivered++;
-      const ok = await page.evaluate(([n, ms]) => window.__campataReplay.waitBle(n, ms), [delivered, BLE_TIMEOUT_MS] as const);
-      if (!ok) throw new Error(`the page did not receive the receiver value at t=${r.t} s`);
-      timing.ble_ms += Date.now() - bleStarted;
     }
-    await flushXr();
+    await flush();
     return frames;
   }
 

@@ -8,6 +8,7 @@
 import type { RegistrationOutput } from '../registration/types.ts';
 import type { ResetRecord, XrRecord } from '../session/types.ts';
 import type { Holograms } from './holograms.ts';
+import { backgroundWorkInFlight } from './background-work.ts';
 
 export interface FrameState {
   t: number;
@@ -56,6 +57,11 @@ export class ArDiagnostics {
     };
     this.pendingReset = null;
     this.frames++;
+  }
+
+  /** Nearby queries and model loads in flight (see `background-work.ts`). */
+  get backgroundWork(): number {
+    return backgroundWorkInFlight();
   }
 
   /** Makes it readable as `window.campataAr`, with `extra`'s properties (getters stay live). */

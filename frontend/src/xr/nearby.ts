@@ -9,6 +9,7 @@
 
 import { geodesicDistance_m } from '../geo/index.ts';
 import { PlatformError, type ModelPublic, type NearbyModel } from '../api/platform.ts';
+import { backgroundWork } from './background-work.ts';
 
 export const S_MAX_M = 200;
 export const REQUERY_DISTANCE_M = 25;
@@ -106,7 +107,7 @@ export class NearbyModels {
     let inRange: NearbyModel[];
     let offline = false;
     try {
-      inRange = (await this.options.query(lat, lon, this.radius_m)).filter((n) => showable(n.model));
+      inRange = (await backgroundWork(this.options.query(lat, lon, this.radius_m))).filter((n) => showable(n.model));
       this.options.memory?.remember(inRange.map((n) => n.model));
     } catch (error) {
       if (!(error instanceof PlatformError && error.offline)) throw error;

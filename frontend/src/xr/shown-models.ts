@@ -11,6 +11,7 @@ import { say } from '../ui/text.ts';
 import type { ModelsState } from './hud.ts';
 import type { Holograms } from './holograms.ts';
 import type { NearbyChange } from './nearby.ts';
+import { backgroundWork } from './background-work.ts';
 
 /** Marked (User Timing) when a model joins the holograms; the benchmark measures from the first fix. */
 export const MODEL_SHOWN_MARK = 'campata:model-shown';
@@ -69,10 +70,10 @@ export class ShownModels {
     this.loading.set(model.id, entry);
     this.failed.delete(model.id);
     try {
-      const loaded = await this.loader.load(
+      const loaded = await backgroundWork(this.loader.load(
         { id: model.id, sha256: model.sha256, size_bytes: model.size_bytes, name: model.name },
         { signal: abort.signal, onProgress: (p) => { entry.progress = p; this.onChange(this.state()); } },
-      );
+      ));
       if (abort.signal.aborted || this.loading.get(model.id) !== entry) {
         loaded.dispose();
         return;
