@@ -23,9 +23,10 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
     PIP_NO_CACHE_DIR=1 \
     PIP_DISABLE_PIP_VERSION_CHECK=1
-# libgomp1: OpenMP runtime of ifcopenshell's geometry kernels.
+# libgomp1: OpenMP runtime of ifcopenshell's geometry kernels; proj-data: the EGM96 geoid grid
+# (/usr/share/proj/egm96_15.gtx) that turns ellipsoidal photo altitudes into heights above sea level.
 RUN apt-get update \
- && apt-get install -y --no-install-recommends libgomp1 \
+ && apt-get install -y --no-install-recommends libgomp1 proj-data \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /opt/campata
 COPY backend/ ./backend/

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Debian packages the test suites need: Chromium for Playwright, exiftool as an independent reader,
-# Java and Maven for Apache Jena's SPARQL client.
+# Java and Maven for Apache Jena's SPARQL client; and the platform's EGM96 geoid grid (proj-data).
 set -euo pipefail
 need=()
 [ -x /usr/bin/chromium ] || need+=(chromium chromium-driver)
@@ -9,6 +9,7 @@ command -v g++ >/dev/null || need+=(g++)  # host build of the RTK firmware core 
 command -v caddy >/dev/null || need+=(caddy)  # parses and validates infra/caddy/Caddyfile in tests
 command -v java >/dev/null || need+=(openjdk-17-jre-headless)  # Apache Jena's rsparql (tests/backend/sparql/test_jena.py)
 command -v mvn >/dev/null || need+=(maven)  # resolves Jena from Maven Central (tests/backend/sparql/jena/pom.xml)
+[ -f /usr/share/proj/egm96_15.gtx ] || need+=(proj-data)  # the EGM96 geoid grid (backend/campata/geo/geoid.py)
 [ ${#need[@]} -eq 0 ] && exit 0
 SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO=sudo
 echo "install-system-deps: apt-get install ${need[*]}" >&2

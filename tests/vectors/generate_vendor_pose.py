@@ -413,6 +413,29 @@ def cases() -> list[dict]:
         "expected": {"source": "exif-gps", "heading_deg": None, "altitude_m": 35.0, "captured_at": None,
                      "zone_known": False, "warning_contains": "CamReverse=1: the camera is mounted upside down"},
     })
+
+    # Skydio X10: GPSAltitude above the WGS-84 ellipsoid (Skydio's "X10 RTK/PPK metadata overview":
+    # "GPSAltitude: WGS84 ellipsoidal", GPSAltitudeRef "Set to 0 / ASL"; EXIF Model VT300-L_93 is the
+    # VT300-L wide camera), here without an XMP AbsoluteAltitude. The position is the first of NGA's
+    # EGM96 test points, whose geoid height NGA gives as -31.628 m (from the spherical harmonics).
+    out.append({
+        "name": "skydio-x10-ellipsoidal-gps-altitude",
+        "vendor": "Skydio",
+        "provenance": "Skydio X10 RTK/PPK metadata overview (EXIF Make Skydio, Model VT300-L_93, GPSAltitude WGS84 "
+                      "ellipsoidal); position and N = -31.628 m: NGA's EGM96 test point 1; values chosen",
+        "convention": "GPSAltitude 150 m above the ellipsoid is 150 - N = 181.628 m above sea level (EGM96)",
+        "exif": {"0th": {piexif.ImageIFD.Make: b"Skydio", piexif.ImageIFD.Model: b"VT300-L_93"}, "Exif": {},
+                 "GPS": _gps(38.6281550, -90.2208450, 150.0)},
+        "xmp": _packet(
+            'xmlns:drone-skydio="https://www.skydio.com/drone-skydio/1.0/"',
+            body=('\n   <drone-skydio:CameraOrientationNED rdf:parseType="Resource">'
+                  "<drone-skydio:Yaw>30.0</drone-skydio:Yaw><drone-skydio:Pitch>-40.0</drone-skydio:Pitch>"
+                  "<drone-skydio:Roll>0.0</drone-skydio:Roll></drone-skydio:CameraOrientationNED>\n  ")),
+        "exiftool": {"GPS:GPSAltitude": 150, "IFD0:Model": "VT300-L_93"},
+        "expected": {"source": "drone-skydio", "heading_deg": 30.0, "pitch_deg": -40.0, "roll_deg": 0.0,
+                     "altitude_m": 150.0 + 31.628, "altitude_tolerance_m": 0.1, "captured_at": None,
+                     "zone_known": False, "warning_contains": "above the WGS-84 ellipsoid (Skydio X10 (VT300-L_93)"},
+    })
     return out
 
 

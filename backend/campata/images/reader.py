@@ -216,10 +216,13 @@ def _check_position(lat: float, lon: float, alt: float | None) -> None:
 
 
 class _Gps:
-    """The GPS IFD, decoded lazily so that each source reads only the tags it needs."""
+    """The GPS IFD, decoded lazily so that each source reads only the tags it needs.
+    ``ellipsoidal`` names the camera whose GPSAltitude is a height above the WGS-84 ellipsoid
+    (:func:`vendors.ellipsoidal_gps_altitude`): it is turned into one above sea level (EGM96)."""
 
-    def __init__(self, ifd: dict):
+    def __init__(self, ifd: dict, ellipsoidal: str | None = None):
         self.ifd = ifd
+        self.ellipsoidal = ellipsoidal
 
     def has_position(self) -> bool:
         return ExifTags.GPS.GPSLatitude in self.ifd and ExifTags.GPS.GPSLongitude in self.ifd
@@ -236,7 +239,7 @@ class _Gps:
         _check_position(lat, lon, None)
         return lat, lon
 
-    def altitude_m(self) -> float | None:
+    def _written_altitude_m(self) -> float | None:
         raw = self.ifd.get(ExifTags.GPS.GPSAltitude)
         if raw is None:
             return None
@@ -245,6 +248,42 @@ class _Gps:
         ref_value = ref[0] if isinstance(ref, bytes) and ref else ref
         # GPSAltitudeRef 0: above sea level; 1: below sea level (EXIF 2.32, 4.6.6).
         return -alt if ref_value == 1 else alt
+
+    def _undulation_m(self) -> float:
+        """EGM96 geoid height at the photo's position (raises GeoidUnavailableError, PoseInvalidError)."""
+        from campata.geo.geoid import geoid_undulation_m
+
+        lat, lon = self.position()
+        return geoid_undulation_m(lat, lon)
+
+    def altitude_m(self) -> float | None:
+        """Metres above sea level: GPSAltitude as written, or for an ellipsoidal one minus the
+        geoid height (None when there is no position or no geoid model to convert it with)."""
+        from campata.geo.geoid import GeoidUnavailableError
+
+        alt = self._written_altitude_m()
+        if alt is None or self.ellipsoidal is None:
+            return alt
+        if not self.has_position():
+            return None
+        try:
+            return alt - self._undulation_m()
+        except GeoidUnavailableError:
+            return None
+
+    def altitude_note(self) -> str | None:
+        """What was done to an ellipsoidal GPSAltitude, for the pose's notes (None otherwise)."""
+        from campata.geo.geoid import GeoidUnavailableError
+
+        alt = self._written_altitude_m()
+        if alt is None or self.ellipsoidal is None or not self.has_position():
+            return None
+        try:
+            n = self._undulation_m()
+        except GeoidUnavailableError as exc:
+            return f"GPSAltitude {alt:.2f} m is above the WGS-84 ellipsoid ({self.ellipsoidal}) and {exc}: no altitude"
+        return (f"GPSAltitude {alt:.2f} m is above the WGS-84 ellipsoid ({self.ellipsoidal}): {alt - n:.2f} m above"
+                f" sea level with the EGM96 geoid {n:.2f} m above the ellipsoid there")
 
     def img_direction(self) -> tuple[float, str] | None:
         raw = self.ifd.get(ExifTags.GPS.GPSImgDirection)
@@ -626,7 +665,7 @@ def _third_party_pose(
         vertical = block.vertical_uncertainty_m
         alt, alt_note = _usable_altitude(
             block.altitude_msl_m if block.altitude_msl_m is not None else gps.altitude_m(), vertical)
-        notes += [n for n in (alt_note,) if n]
+        notes += [n for n in (gps.altitude_note() if block.altitude_msl_m is None else None, alt_note) if n]
         if block.relative_altitude_m is not None:
             notes.append(f"{block.relative_altitude_m:g} m above the take-off point (not an altitude above sea level)")
         pos_unc = block.position_uncertainty_m
@@ -642,7 +681,7 @@ def _third_party_pose(
         )
 
     alt, alt_note = _usable_altitude(gps.altitude_m(), None)
-    notes += [n for n in (alt_note,) if n]
+    notes += [n for n in (gps.altitude_note(), alt_note) if n]
     pos_unc = _gps_position_uncertainty(gps, PHONE_POSITION_UNCERTAINTY_M)
     if gpano_heading is not None:
         chosen = candidates[0]
@@ -749,7 +788,8 @@ def read_metadata(image: Image.Image) -> ImageMetadata:
     )
     warnings.extend(when.warnings)
 
-    gps = _Gps(gps_ifd)
+    gps = _Gps(gps_ifd, vendors.ellipsoidal_gps_altitude(_ascii(base.get(ExifTags.Base.Make)),
+                                                         _ascii(base.get(ExifTags.Base.Model))))
     raw_makernote = exif_ifd.get(MAKERNOTE_TAG)
     makernote = (_ascii(base.get(ExifTags.Base.Make)), raw_makernote if isinstance(raw_makernote, bytes) else None,
                  exif_endian == "<")

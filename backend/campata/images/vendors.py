@@ -22,10 +22,10 @@ Two angle families occur:
   for roll 0, heading = yaw and pitch = Camera:Pitch - 90.
 
 Altitude: a block's AbsoluteAltitude is preferred to the Exif GPSAltitude, and its
-RelativeAltitude (height above the take-off point) is kept apart. Some vendors write an
-ellipsoidal GPSAltitude (Skydio's X10 RTK/PPK metadata overview: "GPSAltitude: WGS84 ellipsoidal"
-with GPSAltitudeRef 0); the platform has no geoid model to convert it, so such a photo's altitude is
-as good as its AbsoluteAltitude, or off by the geoid undulation where only GPSAltitude is written.
+RelativeAltitude (height above the take-off point) is kept apart. A GPSAltitude that its vendor
+documents as a height above the WGS-84 ellipsoid (:data:`ELLIPSOIDAL_GPS_ALTITUDE`) is turned into
+one above sea level with the EGM96 geoid (:mod:`campata.geo.geoid`), or, with no geoid model
+installed, gives no altitude rather than one off by the geoid height (tens of metres).
 
 Yaw reference: every vendor documents or writes the yaw against North (Parrot: "in NED"; DJI's
 GimbalYawDegree is read against true North as Pix4D and OpenDroneMap read it); none states a
@@ -103,6 +103,23 @@ def _ned_attitude(source: str, yaw: float, pitch: float, roll: float) -> dict:
     roll = math.remainder(roll, 360.0)
     roll = 180.0 if roll == -180.0 else roll
     return {"r_cameraToEnu": matrix_from_hpr(yaw % 360.0, pitch, roll), "hpr_deg": (yaw % 360.0, pitch, roll)}
+
+
+ELLIPSOIDAL_GPS_ALTITUDE = {
+    "Skydio": ("X10", ("VT300-", "V100-")),
+}
+"""Exif Make -> (camera, Exif Model prefixes) of the cameras whose GPSAltitude is a height above the
+WGS-84 ellipsoid although GPSAltitudeRef says "above sea level": Skydio X10 (its cameras' Models
+VT300-L_93, VT300-Z_50, V100-L_40 ...; Skydio's "X10 RTK/PPK metadata overview": "GPSAltitude: WGS84
+ellipsoidal", GPSAltitudeRef "Set to 0 / ASL"). Vector: ``skydio-x10-ellipsoidal-gps-altitude``."""
+
+
+def ellipsoidal_gps_altitude(make: str | None, model: str | None) -> str | None:
+    """The camera's name when its GPSAltitude is ellipsoidal (:data:`ELLIPSOIDAL_GPS_ALTITUDE`), else None."""
+    for vendor, (camera, prefixes) in ELLIPSOIDAL_GPS_ALTITUDE.items():
+        if (make or "").strip().lower() == vendor.lower() and (model or "").strip().startswith(prefixes):
+            return f"{vendor} {camera} ({model.strip()}) writes it so"  # type: ignore[union-attr]
+    return None
 
 
 DJI_REVERSED_MOUNT_FLAGS = ("CamReverse", "GimbalReverse")

@@ -56,7 +56,8 @@ def test_each_vendor_vector_reads_as_the_vendor_documents_it(name):
         if exp["altitude_m"] is None:
             assert pose.altitude_m is None
         else:
-            assert pose.altitude_m == pytest.approx(exp["altitude_m"], abs=TOL["altitude_m"])
+            assert pose.altitude_m == pytest.approx(exp["altitude_m"], abs=exp.get("altitude_tolerance_m",
+                                                                                   TOL["altitude_m"]))
     if "relative_altitude_m" in exp:
         assert pose.relative_altitude_m == (None if exp["relative_altitude_m"] is None else
                                             pytest.approx(exp["relative_altitude_m"], abs=TOL["altitude_m"]))
@@ -124,3 +125,20 @@ def test_the_parrot_blocks_of_one_shot_agree_through_the_pix4d_convention():
     assert _angle_diff(heading, tags["XMP-drone-parrot:CameraYawDegree"]) < 0.1
     assert pitch == pytest.approx(tags["XMP-drone-parrot:CameraPitchDegree"], abs=0.01)
     assert roll == pytest.approx(tags["XMP-drone-parrot:CameraRollDegree"], abs=0.05)
+
+
+def test_an_ellipsoidal_gps_altitude_without_a_geoid_model_gives_no_altitude(monkeypatch, tmp_path):
+    """Rather than one off by the geoid height (31.6 m at the vector's position): the photo is
+    placed as one without an altitude, and its notes say what to install."""
+    from campata.geo import geoid
+
+    monkeypatch.setattr(geoid, "DEBIAN_GRID", tmp_path / "none.gtx")
+    monkeypatch.setattr(geoid, "PROJ_GRID_NAME", "none.tif")
+    monkeypatch.delenv(geoid.GRID_ENV, raising=False)
+    geoid._vgridshift.cache_clear()
+    try:
+        pose = _read(CASES["skydio-x10-ellipsoidal-gps-altitude"]).pose
+    finally:
+        geoid._vgridshift.cache_clear()
+    assert pose.source == "drone-skydio" and pose.altitude_m is None
+    assert any("proj-data" in note and "no altitude" in note for note in pose.notes), pose.notes
