@@ -68,6 +68,8 @@ class ScenePublic(BaseModel):
     created_at: str
     model_count: int
     organisation: str = Field(description="The organisation the scene belongs to.")
+    your_role: str | None = Field(
+        default=None, description="The caller's role in that organisation (admin for a platform admin).")
     photo_count: int = Field(default=0, description="Photos in the scene (registered or not; the inbox excluded).")
     registered_photo_count: int = Field(default=0, description="Photos of the scene with a pose in it.")
     first_capture_at: str | None = Field(default=None, description="Earliest capture time of its photos (UTC).")

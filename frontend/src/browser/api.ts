@@ -21,6 +21,9 @@ export interface ScenePublic {
   description: string;
   created_at: string;
   model_count: number;
+  /** The organisation it belongs to, and the signed-in user's role there. */
+  organisation?: string;
+  your_role?: string | null;
   /** Photos in the scene (registered or not). */
   photo_count?: number;
   /** Capture time of the newest photo, ISO 8601: the date of the latest inspection. */

@@ -116,9 +116,14 @@ async function select(id: string | null): Promise<void> {
       map.select(m.scene_id);
     },
     close: () => void select(null),
-  }, scene, models, role >= ROLE_RANK.inspector!);
+  }, scene, models, sceneRole(scene) >= ROLE_RANK.inspector!);
   el('#scene-detail').replaceChildren(panel.element);
   map.fit(scene.id);
+}
+
+/** The user's role in the scene's organisation when the platform says it, else their highest. */
+function sceneRole(scene: ScenePublic): number {
+  return scene.your_role === undefined ? role : scene.your_role === null ? -1 : (ROLE_RANK[scene.your_role] ?? 0);
 }
 
 /** With a kept token, the scenes are asked for while the token is checked. */

@@ -32,6 +32,9 @@ def test_each_organisation_lists_its_own_scenes_only(world: World):
     assert "Elsewhere" not in _names(client.get("/api/scenes", headers=h["viewer"]))
     assert _names(client.get("/api/scenes", headers=h["other manager"])) == {"Elsewhere"}
     assert {"Volto Santo", "Elsewhere"} <= _names(client.get("/api/scenes", headers=h["admin"]))
+    roles = {(s["name"], s["organisation"], s["your_role"]) for s in client.get("/api/scenes", headers=h["inspector"]).json()["data"]}
+    assert ("Volto Santo", "default", "inspector") in roles
+    assert client.get(f"/api/scenes/{world.ids['other_scene_id']}", headers=h["admin"]).json()["your_role"] == "admin"
 
 
 def test_another_organisation_finds_no_model_photo_or_session_of_the_viaduct(world: World):

@@ -40,12 +40,18 @@ _UPLOAD_FORM = upload_form(
 )
 
 
+def _for(user, scene: ScenePublic) -> ScenePublic:
+    """The scene as ``user`` sees it: with their role in its organisation (the pages offer what it allows)."""
+    role = user.role_in(scene.organisation)
+    return scene.model_copy(update={"your_role": role.value if role is not None else None})
+
+
 @router.post("", status_code=status.HTTP_201_CREATED)
 def create_scene(body: SceneCreate, platform: PlatformDep, user: ManagerUser) -> ScenePublic:
     """A new scene in ``organisation`` (where the caller is a manager; by default the only one
     where they are)."""
     organisation = access.organisation_for_new_scene(user, body.organisation)
-    return ScenePublic.of(scene_service.create_scene(platform, body.name, body.description, organisation))
+    return _for(user, ScenePublic.of(scene_service.create_scene(platform, body.name, body.description, organisation)))
 
 
 @router.get("")
@@ -57,7 +63,8 @@ def read_scenes(platform: PlatformDep, user: ViewerUser) -> ScenesPublic:
     scenes = scene_service.list_scenes(platform, access.readable_organisations(user))
     summaries = scene_service.scene_summaries(platform)
     empty = scene_service.SceneSummary()
-    return ScenesPublic(data=[ScenePublic.of(s, summaries.get(s.id, empty)) for s in scenes], count=len(scenes))
+    return ScenesPublic(data=[_for(user, ScenePublic.of(s, summaries.get(s.id, empty))) for s in scenes],
+                        count=len(scenes))
 
 
 @router.get("/{scene_id}")
@@ -65,7 +72,7 @@ def read_scene(scene_id: str, platform: PlatformDep, user: ViewerUser) -> SceneP
     """One scene, summed up as in the scenes list."""
     scene = access.scene_for(platform, user, scene_id)
     summary = scene_service.scene_summaries(platform, scene.id).get(scene.id, scene_service.SceneSummary())
-    return ScenePublic.of(scene, summary)
+    return _for(user, ScenePublic.of(scene, summary))
 
 
 @router.delete("/{scene_id}", status_code=status.HTTP_204_NO_CONTENT)
