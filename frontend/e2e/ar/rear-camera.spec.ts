@@ -4,7 +4,7 @@
  * capabilities claim 1920 x 1080 at most): with stills wanted always, a photo is a takePhoto still,
  * stamped inside the call with the bracket it may have been exposed in; by default a still that is
  * not larger than the video frames is not worth its shutter lag, and the photo is the next video
- * frame, saying why.
+ * frame, saying why, read and converted in the camera frame worker.
  */
 
 import { expect, test } from '@playwright/test';
@@ -19,7 +19,7 @@ test.use({
 
 type Grabbed = {
   kind: string; width: number; height: number; t_s: number; bracket_s: [number, number] | null;
-  video: { width: number; height: number }; stillsOff: string | null; called_s: number; returned_s: number; greenSpread: number;
+  video: { width: number; height: number }; stillsOff: string | null; frameSource: string; called_s: number; returned_s: number; greenSpread: number;
 };
 
 test('a photo is a full-resolution takePhoto still where stills are wanted, stamped within its exposure bracket; else the next video frame', async ({ page }) => {
@@ -42,6 +42,9 @@ test('a photo is a full-resolution takePhoto still where stills are wanted, stam
   const frame = await grab('when-larger');
   console.log(`video frame: ${JSON.stringify(frame)}`);
   expect(frame.kind).toBe('video-frame');
+  // Read and converted in the frame worker (MediaStreamTrackProcessor), not on the page's main thread.
+  expect(frame.frameSource).toBe('worker');
+  expect(frame.greenSpread).toBeGreaterThan(50);
   expect(frame.bracket_s).toBeNull();
   expect(frame.stillsOff).toMatch(/not larger than the video frames \(3840x2160\)/);
   expect([frame.width, frame.height]).toEqual([frame.video.width, frame.video.height]);

@@ -20,7 +20,7 @@ async function grab(policy: StillPolicy) {
     for (let i = 0; i < px.length; i += 4) { lo = Math.min(lo, px[i + 1]!); hi = Math.max(hi, px[i + 1]!); }
     return {
       kind: frame.kind, width: frame.bitmap.width, height: frame.bitmap.height, t_s: frame.t_s, bracket_s: frame.bracket_s,
-      video: frame.video, stillsOff: camera.stillsOff, called_s, returned_s, greenSpread: hi - lo,
+      video: frame.video, stillsOff: camera.stillsOff, frameSource: camera.frameSource, called_s, returned_s, greenSpread: hi - lo,
     };
   } finally {
     camera.dispose();

@@ -3,7 +3,9 @@
  * opened once (the permission prompt comes with the first shutter press). Where ImageCapture's
  * takePhoto() gives stills with more pixels than the video frames, a photo is such a
  * full-resolution still; otherwise (no ImageCapture, no larger stills, or takePhoto failing) it
- * is the next video frame, from ImageCapture.grabFrame() or a playing <video> element.
+ * is the next video frame: read and converted off the main thread where the browser has
+ * MediaStreamTrackProcessor (frame-worker.ts), else from ImageCapture.grabFrame() or a playing
+ * <video> element (both convert the frame on the main thread).
  *
  * Times are on the page clock (`performance.now()`), the clock of the XR frames and the
  * registration (a replay sets it): a camera's own capture time is not on it in every browser. A
@@ -11,6 +13,8 @@
  * after it was exposed). takePhoto() tells no exposure time at all: a still is stamped at the
  * middle of the call and its `bracket_s` says when it may have been exposed.
  */
+
+import type { FrameRequest, FrameResponse } from './frame-protocol.ts';
 
 export interface CameraFrame {
   bitmap: ImageBitmap;
@@ -28,6 +32,7 @@ interface ImageCaptureLike {
   getPhotoCapabilities?(): Promise<{ imageWidth?: { max?: number }; imageHeight?: { max?: number } }>;
 }
 type ImageCaptureCtor = new (track: MediaStreamTrack) => ImageCaptureLike;
+type TrackProcessorCtor = new (init: { track: MediaStreamTrack }) => { readable: ReadableStream<VideoFrame> };
 
 /** When to take stills: only when they are larger than the video frames, always (where the browser can), or never. */
 export type StillPolicy = 'when-larger' | 'always' | 'never';
@@ -38,6 +43,9 @@ export class RearCamera {
   private grabber: ImageCaptureLike | null = null;
   private video: HTMLVideoElement | null = null;
   private videoSize = { width: 0, height: 0 };
+  private frames: Worker | null = null;
+  private nextId = 1;
+  private readonly waiting = new Map<number, { arrived_s: number | null; resolve: (f: { bitmap: ImageBitmap; t_s: number }) => void; reject: (e: Error) => void }>();
   /** The still size to ask takePhoto() for (undefined: its default), or null: no stills. */
   private still: { imageWidth: number; imageHeight: number } | undefined | null = null;
   /** Why stills are not taken (no ImageCapture.takePhoto, not larger, or it failed), for diagnostics. */
@@ -61,6 +69,7 @@ export class RearCamera {
       if (!track) throw new Error('the camera gave no video track');
       const settings = track.getSettings();
       this.videoSize = { width: settings.width ?? 0, height: settings.height ?? 0 };
+      this.startFrameWorker(track);
       const Ctor = (globalThis as unknown as { ImageCapture?: ImageCaptureCtor }).ImageCapture;
       if (Ctor) {
         this.grabber = new Ctor(track);
@@ -84,6 +93,46 @@ export class RearCamera {
   /** Opens the camera ahead of the first photo (call from a user gesture where the browser wants one). */
   async warmUp(): Promise<void> {
     await this.open();
+  }
+
+  /** Video frames through the frame worker, where the browser can hand it the track's frames. */
+  private startFrameWorker(track: MediaStreamTrack): void {
+    const Processor = (globalThis as unknown as { MediaStreamTrackProcessor?: TrackProcessorCtor }).MediaStreamTrackProcessor;
+    if (!Processor || typeof Worker === 'undefined') return;
+    try {
+      const { readable } = new Processor({ track });
+      const worker = new Worker(new URL('./frame-worker.ts', import.meta.url), { type: 'module', name: 'campata-camera' });
+      worker.onmessage = (event: MessageEvent<FrameResponse>) => {
+        const r = event.data;
+        const waiter = this.waiting.get(r.id);
+        if (!waiter) return;
+        // The frame's time: when it reached the page, on the page's clock.
+        if (r.type === 'arrived') return void (waiter.arrived_s = performance.now() / 1000);
+        this.waiting.delete(r.id);
+        if (r.type === 'frame') waiter.resolve({ bitmap: r.bitmap, t_s: waiter.arrived_s ?? performance.now() / 1000 });
+        else waiter.reject(new Error(r.error));
+      };
+      worker.onerror = (event) => this.stopFrameWorker(`the camera frame worker failed: ${event.message || 'worker error'}`);
+      worker.postMessage({ type: 'frames', readable } satisfies FrameRequest, [readable as unknown as Transferable]);
+      this.frames = worker;
+    } catch {
+      this.frames = null; // a stream that cannot be transferred: frames on the main thread
+    }
+  }
+
+  private stopFrameWorker(why: string): void {
+    this.frames?.terminate();
+    this.frames = null;
+    for (const w of this.waiting.values()) w.reject(new Error(why));
+    this.waiting.clear();
+  }
+
+  private nextFrame(worker: Worker): Promise<{ bitmap: ImageBitmap; t_s: number }> {
+    const id = this.nextId++;
+    return new Promise((resolve, reject) => {
+      this.waiting.set(id, { arrived_s: null, resolve, reject });
+      worker.postMessage({ type: 'next', id } satisfies FrameRequest);
+    });
   }
 
   private async chooseStills(grabber: ImageCaptureLike): Promise<void> {
@@ -120,11 +169,21 @@ export class RearCamera {
         this.stillsOff = `takePhoto failed: ${error instanceof Error ? error.message : String(error)}`;
       }
     }
+    if (this.frames) {
+      const { bitmap, t_s } = await this.nextFrame(this.frames);
+      return { bitmap, t_s, kind: 'video-frame', bracket_s: null, video };
+    }
     const bitmap = this.grabber ? await this.grabber.grabFrame() : await createImageBitmap(this.video!);
     return { bitmap, t_s: performance.now() / 1000, kind: 'video-frame', bracket_s: null, video };
   }
 
+  /** Where video frames are converted: 'worker' (off the main thread) or 'main-thread'. */
+  get frameSource(): 'worker' | 'main-thread' {
+    return this.frames ? 'worker' : 'main-thread';
+  }
+
   dispose(): void {
+    this.stopFrameWorker('the camera was closed');
     for (const track of this.stream?.getTracks() ?? []) track.stop();
     this.stream = null;
     this.opening = null;
