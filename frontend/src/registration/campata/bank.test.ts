@@ -6,14 +6,16 @@
 import { describe, expect, it } from 'vitest';
 import { DEG } from '../math.ts';
 import { gaussian, mulberry32 } from '../testing/walk.ts';
-import { FilterBank } from './bank.ts';
+import { FilterBank, bankGrid, type BankModel } from './bank.ts';
 import { I_P, type FilterNoise } from './filter.ts';
 
 const CONFIGURED: FilterNoise = {
   yawPerSqrtS_rad: 0, yawPerSqrtM_rad: 0.02 * DEG, driftRateVarPerM: 0.008 ** 2 / (2 * 500),
   driftVerticalSd: 0.002, driftVerticalLength_m: 200, gnssCorrelation_s: 60, stepVarPerM: 1e-8, stepVarPerS: 0,
 };
-const SCALES = [1, 2.5, 6.25];
+/** The drift ladder 1, 2.5, 6.25 with the configured yaw random walk (and the grid's prior). */
+const GRID = bankGrid(1, 2.5);
+const SINGLE = { models: [{ yaw: 1, drift: 1 }], prior: [1] };
 
 /**
  * A 300 s walk at 0.5 m/s with turns, one fix a second; the VIO's drift rate wanders with
@@ -21,11 +23,11 @@ const SCALES = [1, 2.5, 6.25];
  * Returns the bank's normalised horizontal position errors at every fix after the first minute
  * and its final model probabilities.
  */
-function walk(seed: number, wanderVarPerM: number, scales: number[]): { z2: number[]; mu: number[] } {
+function walk(seed: number, wanderVarPerM: number, bankModels: { models: BankModel[]; prior: number[] }): { z2: number[]; mu: number[] } {
   const rand = mulberry32(seed);
   const yaw = rand() * 2 * Math.PI;
   const c = Math.cos(-yaw), s = Math.sin(-yaw);
-  const bank = new FilterBank(CONFIGURED, scales);
+  const bank = new FilterBank(CONFIGURED, bankModels.models, bankModels.prior);
   const drift = [0.005 * gaussian(rand), 0.005 * gaussian(rand), 0];
   const p = [0, 0, 0], a = [0, 0, 0], z = [gaussian(rand), gaussian(rand), gaussian(rand)];
   const sigH = 0.012, sigV = 0.02, phi = Math.exp(-1 / 60);
@@ -67,7 +69,7 @@ const meanOf = (v: number[]): number => v.reduce((x, y) => x + y, 0) / v.length;
 describe('filter bank', () => {
   it('keeps the weight on the configured model when the VIO behaves as configured', () => {
     const mu = [0, 0, 0];
-    for (let seed = 1; seed <= 20; seed++) walk(seed, CONFIGURED.driftRateVarPerM, SCALES).mu.forEach((x, j) => (mu[j]! += x / 20));
+    for (let seed = 1; seed <= 20; seed++) walk(seed, CONFIGURED.driftRateVarPerM, GRID).mu.forEach((x, j) => (mu[j]! += x / 20));
     expect(mu[0]!).toBeGreaterThan(mu[2]!);
   });
 
@@ -76,10 +78,10 @@ describe('filter bank', () => {
     const mu = [0, 0, 0];
     const bankZ: number[] = [], singleZ: number[] = [];
     for (let seed = 1; seed <= 20; seed++) {
-      const b = walk(seed, fast, SCALES);
+      const b = walk(seed, fast, GRID);
       b.mu.forEach((x, j) => (mu[j]! += x / 20));
       bankZ.push(...b.z2);
-      singleZ.push(...walk(seed, fast, [1]).z2);
+      singleZ.push(...walk(seed, fast, SINGLE).z2);
     }
     expect(mu[2]!).toBeGreaterThan(mu[0]!);
     // Normalised squared errors per axis: 1 on average when the covariance is honest. Measured: the

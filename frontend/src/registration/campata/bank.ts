@@ -1,13 +1,15 @@
 /**
  * A bank of registration filters that differ only in how fast they let the VIO's errors wander
- * (its yaw random walk in time and per metre walked and the wander of its drift rate, each scaled
- * by one factor per model), run side by side as an interacting multiple
+ * (its yaw random walk in time and per metre walked, and the wander of its drift rate, each scaled
+ * by its own factor per model: a grid over both), run side by side as an interacting multiple
  * model (IMM: Blom & Bar-Shalom, IEEE Trans. Automatic Control 33(8), 1988; Bar-Shalom, Li &
  * Kirubarajan, *Estimation with Applications to Tracking and Navigation*, 2001, §11.6.6).
  *
  * Real VIO matches no one set of noise figures: a headset's yaw may wander ten times faster per
- * metre than a phone's, a drift may change direction over twenty metres or five hundred. The
- * models scale the yaw random walk and the wander of the horizontal drift rate only. Each fix
+ * metre than a phone's, a drift may change direction over twenty metres or five hundred, and the
+ * two need not go together (a VIO whose yaw wanders fast may hold its drift direction for hundreds
+ * of metres): the models scale the yaw random walk and the wander of the horizontal drift rate
+ * independently, on a grid. Each fix
  * weighs the models by the likelihood of its innovation; before each step every model starts from
  * the mixture of all of them (the IMM interaction, with a small probability of switching per
  * second), so a model that fell behind while it was unlikely is brought back, and the bank follows
@@ -16,24 +18,44 @@
  *
  * The interface is the filter's own (./filter.ts): the manager drives one or the other alike.
  */
-import { N, RegistrationFilter, type FilterEpoch, type FilterNoise, type FixMeasurement, type Innovation } from './filter.ts';
+import { N, RegistrationFilter, driftWanderVariance, type FilterEpoch, type FilterNoise, type FixMeasurement, type Innovation } from './filter.ts';
 
-/** Factors on the process noise variances of the models (1: the configured figures). */
-export const BANK_NOISE_SCALES: readonly number[] = [1, 4, 16];
-/** The models' probabilities before any fix: the configured figures are the likeliest, a VIO
- * four or sixteen times noisier needs the fixes' evidence. */
-export const BANK_PRIOR: readonly number[] = [0.9, 0.08, 0.02];
+/** One model of the bank: factors on the configured yaw random walk's variance and on the drift
+ * rate's wander variance (1, 1: the configured figures). */
+export interface BankModel {
+  yaw: number;
+  drift: number;
+}
+
+/** Probabilities before any fix of the steps of one factor's ladder (1, f, f^2): the configured
+ * figures are the likeliest, a VIO f or f^2 times noisier needs the fixes' evidence. */
+const LADDER_PRIOR: readonly number[] = [0.6, 0.3, 0.1];
+
+/**
+ * The grid of models {1, f, f^2} x {1, g, g^2} for yaw factor f and drift factor g (a factor of 1
+ * keeps that dimension at the configured figure), with its prior: the product of the ladders'.
+ */
+export function bankGrid(yawFactor: number, driftFactor: number): { models: BankModel[]; prior: number[] } {
+  const ladder = (f: number): number[] => (f > 1 ? [1, f, f * f] : [1]);
+  const models: BankModel[] = [], prior: number[] = [];
+  const ys = ladder(yawFactor), ds = ladder(driftFactor);
+  ys.forEach((yaw, i) => ds.forEach((drift, j) => {
+    models.push({ yaw, drift });
+    prior.push((ys.length > 1 ? LADDER_PRIOR[i]! : 1) * (ds.length > 1 ? LADDER_PRIOR[j]! : 1));
+  }));
+  return { models, prior };
+}
 /** Probability per second that the VIO's behaviour switches to another model's. */
 export const BANK_SWITCH_PER_S = 0.02;
 /** Smallest model probability kept (a model is never ruled out for good). */
 const MIN_PROBABILITY = 1e-4;
 
-function scaled(noise: FilterNoise, k: number): FilterNoise {
+function scaled(noise: FilterNoise, k: BankModel): FilterNoise {
   return {
     ...noise,
-    yawPerSqrtS_rad: noise.yawPerSqrtS_rad * Math.sqrt(k),
-    yawPerSqrtM_rad: noise.yawPerSqrtM_rad * Math.sqrt(k),
-    driftRateVarPerM: noise.driftRateVarPerM * k,
+    yawPerSqrtS_rad: noise.yawPerSqrtS_rad * Math.sqrt(k.yaw),
+    yawPerSqrtM_rad: noise.yawPerSqrtM_rad * Math.sqrt(k.yaw),
+    driftRateVarPerM: noise.driftRateVarPerM * k.drift,
   };
 }
 
@@ -58,8 +80,14 @@ export class FilterBank {
   private lastHadM = false;
   private lastInnovation: Innovation | null = null;
 
-  constructor(noise: FilterNoise, readonly scales: readonly number[] = BANK_NOISE_SCALES) {
+  private readonly prior: readonly number[];
+
+  /** `prior`: the models' probabilities before any fix (default: all alike). */
+  constructor(noise: FilterNoise, readonly scales: readonly BankModel[], prior?: readonly number[]) {
+    if (!scales.length) throw new Error('a filter bank needs at least one model');
+    if (prior && prior.length !== scales.length) throw new Error('one prior probability per model');
     this.models = scales.map((k) => new RegistrationFilter(scaled(noise, k)));
+    this.prior = prior ?? scales.map(() => 1);
     this.mu = new Float64Array(scales.length);
     this.resetProbabilities();
     this.saved = scales.map(() => ({ x: new Float64Array(N), P: new Float64Array(N * N) }));
@@ -75,10 +103,33 @@ export class FilterBank {
     return this.x[0]!;
   }
 
-  /** Expected factor on the configured process noise under the model probabilities. */
-  get noiseScale(): number {
+  /** Expected factor on the configured yaw random walk's variance under the model probabilities. */
+  get yawNoiseScale(): number {
     let k = 0;
-    for (let j = 0; j < this.scales.length; j++) k += this.mu[j]! * this.scales[j]!;
+    for (let j = 0; j < this.scales.length; j++) k += this.mu[j]! * this.scales[j]!.yaw;
+    return k;
+  }
+
+  /** The mixture's correlation length of the horizontal drift rate: the models' decay rates
+   * (1/L) averaged under their probabilities, metres walked (Infinity for random-walk drift). */
+  get driftLength_m(): number {
+    let r = 0;
+    for (let j = 0; j < this.models.length; j++) r += this.mu[j]! / this.models[j]!.driftLength_m;
+    return r > 0 ? 1 / r : Infinity;
+  }
+
+  /** Per-axis variance the drift's wander adds to the position over `ds` metres walked (./filter.ts
+   * driftWanderVariance), under the model probabilities. */
+  driftWanderVariance(ds: number): number {
+    let v = 0;
+    for (let j = 0; j < this.models.length; j++) v += this.mu[j]! * driftWanderVariance(this.models[j]!.noise, ds);
+    return v;
+  }
+
+  /** Expected factor on the configured drift wander's variance under the model probabilities. */
+  get driftNoiseScale(): number {
+    let k = 0;
+    for (let j = 0; j < this.scales.length; j++) k += this.mu[j]! * this.scales[j]!.drift;
     return k;
   }
 
@@ -209,10 +260,9 @@ export class FilterBank {
 
   private resetProbabilities(): void {
     const K = this.models.length;
-    const prior = K === BANK_PRIOR.length ? BANK_PRIOR : this.scales.map(() => 1 / K);
     let sum = 0;
-    for (let j = 0; j < K; j++) sum += prior[j]!;
-    for (let j = 0; j < K; j++) this.mu[j] = prior[j]! / sum;
+    for (let j = 0; j < K; j++) sum += this.prior[j]!;
+    for (let j = 0; j < K; j++) this.mu[j] = this.prior[j]! / sum;
   }
 
   /** A prediction was made but neither committed: the models go back to their posteriors. */

@@ -5,7 +5,7 @@
 import { describe, expect, it } from 'vitest';
 import { DEG } from '../math.ts';
 import { gaussian, mulberry32 } from '../testing/walk.ts';
-import { I_D, I_P, I_YAW, RegistrationFilter, type FilterNoise } from './filter.ts';
+import { I_D, I_P, I_YAW, RegistrationFilter, driftLength_m, driftWanderVariance, type FilterNoise } from './filter.ts';
 
 const NOISE: FilterNoise = {
   yawPerSqrtS_rad: 0,
@@ -173,5 +173,27 @@ describe('registration filter', () => {
     f.reframe(0.2, [1, 2, 3]);
     expect(f.yaw).toBeCloseTo(yaw - 0.2, 12);
     expect(f.epoch.a).toEqual([1, 2, 3]);
+  });
+
+  it('lets a drift rate whose direction wanders fade over its correlation length, and the position uncertainty grow as its integral', () => {
+    // h = 1.2 % with the azimuth wandering by 1 rad^2 per 25 m: the rate forgets its direction over 2 L = 50 m.
+    const gm: FilterNoise = { ...NOISE, driftRateVarPerM: 0.012 ** 2 / (2 * 25), driftHorizontalSd: 0.012 / Math.SQRT2 };
+    expect(driftLength_m(gm)).toBeCloseTo(50, 9);
+    expect(driftLength_m(NOISE)).toBe(Infinity);
+    const f = new RegistrationFilter(gm);
+    f.init(0, 1e-6, [0, 0, 0], 1e-4, 1e-10, { a: [0, 0, 0], s: 0, t: 0 });
+    f.x[I_D] = 0.01;
+    // 100 m walked east without a fix: the known rate acts over L (1 - e^-2) = 43.2 m, not 100 m.
+    f.predict({ a: [100, 0, 0], s: 100, t: 100 }, null);
+    f.commitPrediction();
+    expect(f.x[I_P]!).toBeCloseTo(100 - 0.01 * 50 * (1 - Math.exp(-2)), 9);
+    expect(f.x[I_D]!).toBeCloseTo(0.01 * Math.exp(-2), 12);
+    expect(f.variance(I_D)).toBeCloseTo(1e-10 * Math.exp(-4) + (0.012 ** 2 / 2) * (1 - Math.exp(-4)), 14);
+    // The wander's position variance: q ds^3 / 3 over a short walk; over a long one it grows about
+    // linearly, as a random walk of 2 SD^2 L per metre.
+    expect(driftWanderVariance(gm, 0.1) / ((gm.driftRateVarPerM * 0.1 ** 3) / 3)).toBeCloseTo(1, 2);
+    const far = driftWanderVariance(gm, 2000) - driftWanderVariance(gm, 1000);
+    expect(far / (2 * gm.driftHorizontalSd! ** 2 * 50 * 1000)).toBeCloseTo(1, 2);
+    expect(driftWanderVariance(NOISE, 100) / ((NOISE.driftRateVarPerM * 100 ** 3) / 3)).toBeCloseTo(1, 12);
   });
 });

@@ -6,18 +6,19 @@
  * State (at the GNSS epoch of the latest fix taken, ENU metres and radians):
  *   0     θ           yaw of the level VIO frame against ENU (random walk in time and distance walked)
  *   1-3   p           the device's true ENU position
- *   4-6   D           VIO drift rate in ENU (metres of error per metre walked): horizontal a random
- *                     walk in distance (the drift direction wanders), vertical first-order
- *                     Gauss-Markov in distance
+ *   4-6   D           VIO drift rate in ENU (metres of error per metre walked): first-order
+ *                     Gauss-Markov in distance, horizontally (the drift direction wanders, so what is
+ *                     learnt of it fades over the length it takes to turn) and vertically
  *   7-9   z           the receiver's error, per axis, in units of its reported sigma: first-order
  *                     Gauss-Markov in time (RTK fixed errors are correlated over tens of seconds)
  *   10    k           the VIO's scale error: it reports (1 + k) times the distances moved (a nearly
  *                     constant error of its metric scale, along the track whichever way it turns)
  *
  * Propagation from one fix epoch to the next, with Δa the VIO displacement (level frame) and Δs the
- * distance walked between them: p' = p + (1 − k) R(θ) Δa − D Δs (VIO reports (1 + k) times the true motion plus D per
- * metre; Brown & Hwang, *Introduction to Random Signals and Applied Kalman Filtering*, 4th ed.,
- * ch. 7 for the error-state form and eq. 4.2.26 for the Gauss-Markov transition). Measurement of an
+ * distance walked between them: p' = p + (1 − k) R(θ) Δa − D Δs', with Δs' = L (1 − e^(−Δs/L))
+ * for a drift rate that fades over L (VIO reports (1 + k) times the true motion plus D per metre;
+ * Brown & Hwang, *Introduction to Random Signals and Applied Kalman Filtering*, 4th ed., ch. 7 for
+ * the error-state form and eq. 4.2.26 for the Gauss-Markov transition). Measurement of an
  * RTK fixed solution: g = p + diag(hAcc/√2, hAcc/√2, vAcc) z + v, v white (VIO frame noise, residual
  * latency); float/DGPS/single solutions are taken as white noise of their (scaled) accuracy.
  *
@@ -43,8 +44,13 @@ export interface FilterNoise {
   yawPerSqrtS_rad: number;
   /** Yaw random walk per sqrt(metre walked), radians. */
   yawPerSqrtM_rad: number;
-  /** Horizontal drift-rate random walk, per-axis variance per metre walked. */
+  /** Horizontal drift-rate wander, per-axis variance per metre walked (for short distances). */
   driftRateVarPerM: number;
+  /** Horizontal drift rate's stationary SD per axis: with it the drift rate is first-order
+   * Gauss-Markov with correlation length 2 SD^2 / driftRateVarPerM (a drift whose azimuth wanders as
+   * a random walk of 1/L rad^2 per metre forgets its direction over 2 L: E[cos φ] = e^(-Δs / 2L));
+   * without it, a random walk. */
+  driftHorizontalSd?: number;
   /** Vertical drift rate: SD and correlation length (metres walked). */
   driftVerticalSd: number;
   driftVerticalLength_m: number;
@@ -91,6 +97,26 @@ export interface FixMeasurement {
   whiteVar: number;
 }
 
+/** Correlation length of the horizontal drift rate, metres walked (Infinity: a random walk). */
+export function driftLength_m(noise: FilterNoise): number {
+  const sd = noise.driftHorizontalSd;
+  return sd && noise.driftRateVarPerM > 0 ? (2 * sd * sd) / noise.driftRateVarPerM : Infinity;
+}
+
+/**
+ * Per-axis variance of the position error that the drift rate's wander adds over `ds` metres
+ * walked, with the rate at its start known: the integral of a first-order Gauss-Markov process,
+ * SD^2 L^2 (2 x - 3 + 4 e^-x - e^-2x) with x = ds / L (Brown & Hwang, ch. 2, the integrated
+ * Gauss-Markov process), which is q ds^3 / 3 for ds << L and the random walk's figure when L is Infinity.
+ */
+export function driftWanderVariance(noise: FilterNoise, ds: number): number {
+  const L = driftLength_m(noise);
+  if (!(ds > 0)) return 0;
+  if (!Number.isFinite(L) || ds < 1e-3 * L) return (noise.driftRateVarPerM * ds * ds * ds) / 3;
+  const x = ds / L, sd = noise.driftHorizontalSd!;
+  return sd * sd * L * L * (2 * x - 3 + 4 * Math.exp(-x) - Math.exp(-2 * x));
+}
+
 export class RegistrationFilter {
   readonly x = new Float64Array(N);
   readonly P = new Float64Array(N * N);
@@ -102,7 +128,12 @@ export class RegistrationFilter {
   private readonly ph = new Float64Array(N);
   private predicted: FilterEpoch = { a: [0, 0, 0], s: 0, t: 0 };
 
-  constructor(private readonly noise: FilterNoise) {}
+  /** Correlation length of the horizontal drift rate, metres walked (Infinity: a random walk). */
+  readonly driftLength_m: number;
+
+  constructor(readonly noise: FilterNoise) {
+    this.driftLength_m = driftLength_m(noise);
+  }
 
   /** Start at an epoch: yaw (with its variance), position (variance per axis), drift, scale and receiver errors from their priors. */
   init(yaw: number, varYaw: number, p: number[], varP: number, driftVarH: number, epoch: FilterEpoch, scaleVar = 0): void {
@@ -136,12 +167,18 @@ export class RegistrationFilter {
     const c = Math.cos(x[I_YAW]!), s = Math.sin(x[I_YAW]!);
     const bx = c * dax - s * day, by = s * dax + c * day;
     const k1 = 1 - x[I_K]!;
+    // Distance over which the drift rate at the start acts: Δs for a random walk, L (1 - e^(-Δs/L))
+    // for a Gauss-Markov rate that fades over L.
+    const sD = Number.isFinite(this.driftLength_m) ? this.driftLength_m * -Math.expm1(-ds / this.driftLength_m) : ds;
     const phiV = Math.exp(-ds / nz.driftVerticalLength_m);
+    const phiH = Math.exp(-ds / this.driftLength_m);
     const phiZ = Math.exp(-dt / nz.gnssCorrelation_s);
     xp.set(x);
-    xp[I_P] = x[I_P]! + k1 * bx - x[I_D]! * ds;
-    xp[I_P + 1] = x[I_P + 1]! + k1 * by - x[I_D + 1]! * ds;
+    xp[I_P] = x[I_P]! + k1 * bx - x[I_D]! * sD;
+    xp[I_P + 1] = x[I_P + 1]! + k1 * by - x[I_D + 1]! * sD;
     xp[I_P + 2] = x[I_P + 2]! + k1 * daz - x[I_D + 2]! * ds;
+    xp[I_D] = phiH * x[I_D]!;
+    xp[I_D + 1] = phiH * x[I_D + 1]!;
     xp[I_D + 2] = phiV * x[I_D + 2]!;
     for (let i = 0; i < 3; i++) xp[I_Z + i] = phiZ * x[I_Z + i]!;
 
@@ -152,7 +189,11 @@ export class RegistrationFilter {
     F[I_P * N + I_K] = -bx;
     F[(I_P + 1) * N + I_K] = -by;
     F[(I_P + 2) * N + I_K] = -daz;
-    for (let i = 0; i < 3; i++) F[(I_P + i) * N + I_D + i] = -ds;
+    F[I_P * N + I_D] = -sD;
+    F[(I_P + 1) * N + I_D + 1] = -sD;
+    F[(I_P + 2) * N + I_D + 2] = -ds;
+    F[I_D * N + I_D] = phiH;
+    F[(I_D + 1) * N + I_D + 1] = phiH;
     F[(I_D + 2) * N + I_D + 2] = phiV;
     for (let i = 0; i < 3; i++) F[(I_Z + i) * N + I_Z + i] = phiZ;
     // Pp = F P F^T + Q
@@ -179,9 +220,12 @@ export class RegistrationFilter {
     }
     Pp[I_YAW * N + I_YAW] = Pp[I_YAW * N + I_YAW]! + nz.yawPerSqrtS_rad ** 2 * dt + nz.yawPerSqrtM_rad ** 2 * ds;
     const qStep = nz.stepVarPerM * ds + nz.stepVarPerS * dt;
-    for (let i = 0; i < 3; i++) Pp[(I_P + i) * N + I_P + i] = Pp[(I_P + i) * N + I_P + i]! + qStep;
-    Pp[I_D * N + I_D] = Pp[I_D * N + I_D]! + nz.driftRateVarPerM * ds;
-    Pp[(I_D + 1) * N + I_D + 1] = Pp[(I_D + 1) * N + I_D + 1]! + nz.driftRateVarPerM * ds;
+    // The drift rate's wander within the step moves the position too (a long step: an outage).
+    const qWander = driftWanderVariance(nz, ds);
+    for (let i = 0; i < 3; i++) Pp[(I_P + i) * N + I_P + i] = Pp[(I_P + i) * N + I_P + i]! + qStep + (i < 2 ? qWander : 0);
+    const qD = Number.isFinite(this.driftLength_m) ? nz.driftHorizontalSd! ** 2 * (1 - phiH * phiH) : nz.driftRateVarPerM * ds;
+    Pp[I_D * N + I_D] = Pp[I_D * N + I_D]! + qD;
+    Pp[(I_D + 1) * N + I_D + 1] = Pp[(I_D + 1) * N + I_D + 1]! + qD;
     Pp[(I_D + 2) * N + I_D + 2] = Pp[(I_D + 2) * N + I_D + 2]! + nz.driftVerticalSd ** 2 * (1 - phiV * phiV);
     for (let i = 0; i < 3; i++) Pp[(I_Z + i) * N + I_Z + i] = Pp[(I_Z + i) * N + I_Z + i]! + (1 - phiZ * phiZ);
     Pp[I_K * N + I_K] = Pp[I_K * N + I_K]! + (nz.scaleVarPerM ?? 0) * ds;

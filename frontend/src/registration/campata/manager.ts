@@ -29,8 +29,9 @@ import { EnuFrame } from '../../geo/wgs84.ts';
 import { MAX_XR_EXTENT_M, StreamClock, UndulationTracker, gateFixAgainstXr, gateFixNumbers, gateXr, makeTransform, notYet, registeredOutput, viewerToEnu } from '../common.ts';
 import { bridgeCorrection, bridgeFromMotion, bridgeFromRuntime, bridgesAgree, bridgeUncertainty, type GapSide, type XrRigid } from './bridge.ts';
 import { LatencySearch } from './latency.ts';
+import { WhiteNoiseEstimate } from './white-noise.ts';
 import { allocDriftInput, solveAlignment, solveAlignmentDrift, type DriftAlignment, type DriftInput, type YawPrior } from './align.ts';
-import { FilterBank } from './bank.ts';
+import { FilterBank, bankGrid } from './bank.ts';
 import { I_D, I_K, I_P, I_YAW, type FilterEpoch, type FixMeasurement } from './filter.ts';
 
 export interface CampataOptions {
@@ -70,9 +71,14 @@ export interface CampataOptions {
   yawRandomWalk_deg_per_sqrt_m: number;
   /** VIO yaw random walk in time, degrees per sqrt(second) (gyro bias, standing still). Default 0.01. */
   yawRandomWalk_deg_per_sqrt_s: number;
-  /** Process-noise factor between the models of the filter bank (./bank.ts): models at 1, f and f^2
-   * times the configured VIO noise, weighed by their likelihood; 1 runs the configured model alone. Default 1. */
-  noiseBankFactor: number;
+  /** Factor between the filter bank's models (./bank.ts) in the yaw random walk's variance: models at
+   * 1, f and f^2 times the configured figures (in time and per metre), weighed by their likelihood;
+   * 1 keeps the configured figure. Default 3 (up to 0.06 deg/sqrt(m) from the configured 0.02). */
+  noiseBankYawFactor: number;
+  /** The same for the wander of the drift rate's variance (a drift that changes direction faster).
+   * Default 8 (down to a 31 m correlation length at the configured 0.8 % drift). 1 and 1: the
+   * configured model alone. */
+  noiseBankDriftFactor: number;
   /** Prior 1-sigma of the VIO's scale error (it reports 1 + k times the distances moved). Default 0.01. */
   scaleErrorSd: number;
   /** Correlation length of the vertical VIO drift rate, metres walked. Default 200. */
@@ -144,7 +150,8 @@ export const CAMPATA_DEFAULTS: Readonly<CampataOptions> = Object.freeze({
   driftDirectionLength_m: 500,
   yawRandomWalk_deg_per_sqrt_m: 0.02,
   yawRandomWalk_deg_per_sqrt_s: 0.01,
-  noiseBankFactor: 2.5,
+  noiseBankYawFactor: 3,
+  noiseBankDriftFactor: 8,
   scaleErrorSd: 0.01,
   driftVerticalLength_m: 200,
   fixWhiteNoise_m: 0.003,
@@ -214,7 +221,9 @@ interface Transform4 {
 /**
  * The solved target: a transform plus the drift rate D (ENU, per metre walked) from walked distance
  * sRef, and the VIO's scale error k on the displacement from the level-frame point aRef: a level
- * point a at walked distance s is at R a + t + D (s - sRef) - k R (a - aRef).
+ * point a at walked distance s is at R a + t + D span(s - sRef) - k R (a - aRef), where the drift
+ * rate fades over its correlation length L (horizontal and vertical): span(Δs) = L (1 - e^(-Δs/L))
+ * ahead of sRef, Δs behind it or for L = Infinity (the window solve's drift).
  */
 interface Target extends Transform4 {
   dx: number;
@@ -223,6 +232,22 @@ interface Target extends Transform4 {
   sRef: number;
   k: number;
   aRef: [number, number, number];
+  lengthH_m: number;
+  lengthV_m: number;
+}
+
+/** Distance over which a drift rate known at the target's reference acts by Δs metres walked from it. */
+function driftSpan(length_m: number, ds: number): number {
+  return ds > 0 && Number.isFinite(length_m) ? length_m * -Math.expm1(-ds / length_m) : ds;
+}
+
+/** The target's drift correction at walked distance s, into `out`. */
+function driftCorrection(tg: Target, s: number, out: number[]): number[] {
+  const h = driftSpan(tg.lengthH_m, s - tg.sRef), v = driftSpan(tg.lengthV_m, s - tg.sRef);
+  out[0] = tg.dx * h;
+  out[1] = tg.dy * h;
+  out[2] = tg.dz * v;
+  return out;
 }
 
 /** The target's scale correction -k R (a - aRef) of the level point (ax, ay, az), into `out`. */
@@ -321,6 +346,7 @@ export class CampataRegistration implements RegistrationEstimator {
   private readonly s4 = [0, 0, 0, 0];
   private readonly l3 = [0, 0, 0];
   private readonly k3 = [0, 0, 0];
+  private readonly d3 = [0, 0, 0];
   private readonly v4 = [0, 0, 0, 0];
 
   constructor(options: Partial<CampataOptions> = {}, geoidUndulation_m: number | null = null) {
@@ -616,12 +642,13 @@ export class CampataRegistration implements RegistrationEstimator {
       } else {
         const c = Math.cos(sol.yaw), s = Math.sin(sol.yaw);
         const k = scaleCorrection(sol, f.a[0]!, f.a[1]!, f.a[2]!, this.l3);
-        const px = c * f.a[0]! - s * f.a[1]! + sol.tx + sol.dx * (f.s - sol.sRef) + k[0]!;
-        const py = s * f.a[0]! + c * f.a[1]! + sol.ty + sol.dy * (f.s - sol.sRef) + k[1]!;
+        const d = driftCorrection(sol, f.s, this.d3);
+        const px = c * f.a[0]! - s * f.a[1]! + sol.tx + d[0]! + k[0]!;
+        const py = s * f.a[0]! + c * f.a[1]! + sol.ty + d[1]! + k[1]!;
         res = Math.hypot(f.enu[0]! - px, f.enu[1]! - py);
         const sPred = this.predictedSigmaPos(f.s);
         gate = o.outlierGate * Math.hypot(f.hacc, sPred, o.outlierFloor_m);
-        resV = Math.abs(f.enu[2]! - (f.a[2]! + sol.tz + sol.dz * (f.s - sol.sRef) + k[2]!));
+        resV = Math.abs(f.enu[2]! - (f.a[2]! + sol.tz + d[2]! + k[2]!));
         gateV = o.outlierGate * Math.hypot(f.vacc, this.sigmaAltAtFix_m, o.driftFraction * Math.max(0, f.s - this.lastAcceptedS), o.outlierFloor_m);
         afterOutage = sPred > 0.1;
       }
@@ -673,6 +700,8 @@ export class CampataRegistration implements RegistrationEstimator {
       this.jitterSd_s = 1.4826 * median(this.clockOffsets.map((x) => Math.abs(x - m)));
     }
   }
+  /** The white part of the RTK fixed solutions' error, learnt from their second differences. */
+  private readonly whiteNoise = new WhiteNoiseEstimate();
   /** Jitter of the fixes' latency, 1-sigma seconds (0 until five fixes carried GNSS time). */
   private jitterSd_s = 0;
 
@@ -736,10 +765,11 @@ export class CampataRegistration implements RegistrationEstimator {
     const dzs: number[] = [];
     for (const f of pend) {
       const k = scaleCorrection(sol, f.a[0]!, f.a[1]!, f.a[2]!, this.l3);
-      tx.push(f.enu[0]! - (c * f.a[0]! - s * f.a[1]!) - sol.dx * (f.s - sol.sRef) - k[0]!);
-      ty.push(f.enu[1]! - (s * f.a[0]! + c * f.a[1]!) - sol.dy * (f.s - sol.sRef) - k[1]!);
+      const d = driftCorrection(sol, f.s, this.d3);
+      tx.push(f.enu[0]! - (c * f.a[0]! - s * f.a[1]!) - d[0]! - k[0]!);
+      ty.push(f.enu[1]! - (s * f.a[0]! + c * f.a[1]!) - d[1]! - k[1]!);
       // The height the held-back fixes imply for the track.
-      dzs.push(f.enu[2]! - f.a[2]! - sol.dz * (f.s - sol.sRef) - k[2]!);
+      dzs.push(f.enu[2]! - f.a[2]! - d[2]! - k[2]!);
     }
     const mx = median(tx), my = median(ty);
     const mz = median(dzs);
@@ -811,6 +841,9 @@ export class CampataRegistration implements RegistrationEstimator {
 
   private onAccepted(f: WindowFix): void {
     if (this._mode === 'uninitialized') this._mode = 'aligning';
+    if (f.fixed && this.target && Number.isFinite(f.a[0]!)) {
+      this.whiteNoise.push(f.tEpoch, f.enu[0]!, f.enu[1]!, f.a[0]!, f.a[1]!, this.target.yaw, this.windowGeneration);
+    }
     this.lastAcceptedT = f.tArrival;
     this.lastAcceptedS = f.s;
     if (!this.latencySearch && f.tArrival - this.lastLatencySearchT >= this.options.latencyEvery_s - 1e-6 && this.startLatencySearch()) {
@@ -860,7 +893,8 @@ export class CampataRegistration implements RegistrationEstimator {
       correlated: f.fixed,
       // Besides the configured white noise, the jitter of the fix's latency moves it along the walk:
       // (speed x jitter SD)^2, shared between the two horizontal axes.
-      whiteVar: this.options.fixWhiteNoise_m ** 2 + 0.5 * (f.speed * this.jitterSd_s) ** 2,
+      // The white noise learnt from the fixes (./white-noise.ts) includes both when it is larger.
+      whiteVar: Math.max(this.options.fixWhiteNoise_m ** 2 + 0.5 * (f.speed * this.jitterSd_s) ** 2, this.whiteNoise.variance),
     };
   }
 
@@ -874,11 +908,13 @@ export class CampataRegistration implements RegistrationEstimator {
     if (!sol) return;
     const acc = this.window.filter((f) => f.state === 'accepted' && Number.isFinite(f.a[0]!));
     if (!acc.length) return;
-    const f = o.noiseBankFactor;
+    const grid = bankGrid(o.noiseBankYawFactor, o.noiseBankDriftFactor);
     const filter = new FilterBank({
       yawPerSqrtS_rad: o.yawRandomWalk_deg_per_sqrt_s * DEG,
       yawPerSqrtM_rad: o.yawRandomWalk_deg_per_sqrt_m * DEG,
       driftRateVarPerM: (o.driftFraction * o.driftFraction) / (2 * o.driftDirectionLength_m),
+      // The drift's magnitude is the prior's (h per metre, h^2 / 2 per axis); its direction fades.
+      driftHorizontalSd: o.driftFraction / Math.SQRT2,
       driftVerticalSd: o.driftVerticalFraction,
       driftVerticalLength_m: o.driftVerticalLength_m,
       gnssCorrelation_s: o.receiverErrorCorrelation_s,
@@ -888,7 +924,7 @@ export class CampataRegistration implements RegistrationEstimator {
       stepVarPerS: 0,
       // The scale error is nearly constant: it may change by a tenth of its prior over 100 m.
       scaleVarPerM: (0.1 * o.scaleErrorSd) ** 2 / 100,
-    }, f > 1 ? [1, f, f * f] : [1]);
+    }, grid.models, grid.prior);
     const first = acc[0]!;
     filter.init(sol.yaw_rad, Math.max(sol.cov[0]! * 4, (1 * DEG) ** 2), first.enu, 1, (o.driftFraction * o.driftFraction) / 2, this.epochOf(first), o.scaleErrorSd ** 2);
     for (const f of acc) {
@@ -951,6 +987,8 @@ export class CampataRegistration implements RegistrationEstimator {
       sRef: e.s,
       k: shrunk(I_K),
       aRef: [e.a[0]!, e.a[1]!, e.a[2]!],
+      lengthH_m: filter.driftLength_m,
+      lengthV_m: this.options.driftVerticalLength_m,
     };
     this.sigmaHeadingAtFix_rad = Math.min(Math.PI, Math.sqrt(Math.max(0, filter.variance(I_YAW))));
     this.sigmaPosAtFix_m = Math.sqrt(Math.max(0, filter.variance(I_P) + filter.variance(I_P + 1)));
@@ -1105,7 +1143,7 @@ export class CampataRegistration implements RegistrationEstimator {
     }
     if (!sol) return;
     this.solution = sol;
-    this.target = { yaw: sol.yaw_rad, tx: sol.tx, ty: sol.ty, tz: sol.tz, dx: sol.dx, dy: sol.dy, dz: sol.dz, sRef: last.s, k: 0, aRef: [0, 0, 0] };
+    this.target = { yaw: sol.yaw_rad, tx: sol.tx, ty: sol.ty, tz: sol.tz, dx: sol.dx, dy: sol.dy, dz: sol.dz, sRef: last.s, k: 0, aRef: [0, 0, 0], lengthH_m: Infinity, lengthV_m: Infinity };
     const acc = this.window.filter((f) => f.state === 'accepted');
     const C = (this.solveOnce(true) ?? sol).cov;
     this.sigmaHeadingAtFix_rad = Math.min(Math.PI, Math.sqrt(Math.max(0, C[0]!)));
@@ -1241,7 +1279,7 @@ export class CampataRegistration implements RegistrationEstimator {
     // Never below the drift prior's growth: the filter's drift rate is learnt from fixes whose
     // errors are correlated, and the drift direction wanders under an outage.
     const varD = Math.max(o.driftFraction * o.driftFraction, f.variance(I_D) + f.variance(I_D + 1) + f.variance(I_K));
-    const wander = (2 * f.noiseScale * (o.driftFraction * o.driftFraction) / (2 * o.driftDirectionLength_m) * ds * ds * ds) / 3;
+    const wander = 2 * f.driftWanderVariance(ds);
     return Math.sqrt(this.sigmaPosAtFix_m * this.sigmaPosAtFix_m + varD * ds * ds + wander);
   }
 
@@ -1250,7 +1288,7 @@ export class CampataRegistration implements RegistrationEstimator {
     const o = this.options;
     const ds = Math.max(0, s_m - this.lastAcceptedS);
     const rw = o.yawRandomWalk_deg_per_sqrt_m * DEG;
-    const k = this.filter ? this.filter.noiseScale : 1;
+    const k = this.filter ? this.filter.yawNoiseScale : 1;
     return Math.sqrt(this.sigmaHeadingAtFix_rad * this.sigmaHeadingAtFix_rad + k * rw * rw * ds);
   }
 
@@ -1272,12 +1310,12 @@ export class CampataRegistration implements RegistrationEstimator {
     // Device position under both transforms.
     const ct = Math.cos(tg.yaw), st = Math.sin(tg.yaw);
     const cs = Math.cos(sh.yaw), ss = Math.sin(sh.yaw);
-    // The target carries the drift correction D (s - sRef) walked since its reference fix.
-    const ds = this.track.distance_m - tg.sRef;
+    // The target carries the drift correction walked since its reference fix.
+    const d = driftCorrection(tg, this.track.distance_m, this.d3);
     const k = scaleCorrection(tg, p[0]!, p[1]!, p[2]!, this.k3);
-    const ex = ct * p[0]! - st * p[1]! + tg.tx + tg.dx * ds + k[0]! - (cs * p[0]! - ss * p[1]! + sh.tx);
-    const ey = st * p[0]! + ct * p[1]! + tg.ty + tg.dy * ds + k[1]! - (ss * p[0]! + cs * p[1]! + sh.ty);
-    const ez = tg.tz + tg.dz * ds + k[2]! - sh.tz;
+    const ex = ct * p[0]! - st * p[1]! + tg.tx + d[0]! + k[0]! - (cs * p[0]! - ss * p[1]! + sh.tx);
+    const ey = st * p[0]! + ct * p[1]! + tg.ty + d[1]! + k[1]! - (ss * p[0]! + cs * p[1]! + sh.ty);
+    const ez = tg.tz + d[2]! + k[2]! - sh.tz;
     const dyaw = wrapPi(tg.yaw - sh.yaw);
     let mx = alpha * ex, my = alpha * ey, mz = alpha * ez, my_aw = alpha * dyaw;
     // Budget: half for the rotation at the lever arm, half for the translation.
