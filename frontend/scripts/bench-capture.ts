@@ -17,12 +17,8 @@
  *     cd frontend && npx tsx scripts/bench-capture.ts [--shots 20]
  */
 
-import { chromium } from '@playwright/test';
-import { simulate, atPhoneRate } from '../e2e/ar/sessions.ts';
-import { CHROMIUM_ARGS } from '../e2e/replay/chromium.ts';
-import { PageReplay } from '../e2e/replay/replay-page.ts';
 import { percentile } from '../e2e/replay/truth.ts';
-import { startPlatform } from '../e2e/support/platform.ts';
+import { openRegisteredArPage } from './registered-ar-page.ts';
 
 const arg = (name: string, fallback: number) => {
   const i = process.argv.indexOf(`--${name}`);
@@ -49,16 +45,8 @@ window.__campataStall = async (work) => {
 };`;
 
 async function main(): Promise<void> {
-  const platform = await startPlatform();
-  const browser = await chromium.launch({
-    executablePath: process.env.CAMPATA_CHROMIUM ?? '/usr/bin/chromium',
-    args: [...CHROMIUM_ARGS, '--use-fake-device-for-media-stream', '--use-fake-ui-for-media-stream'],
-  });
+  const { replay, close } = await openRegisteredArPage();
   try {
-    const session = atPhoneRate(await simulate('open-sky', 6, 120));
-    const replay = await PageReplay.open(browser, { baseURL: platform.url, token: platform.token, until_s: 45 });
-    await replay.connectAndStart();
-    await replay.run(session.records);
     const page = replay.page;
     await page.evaluate(MEASURE_IN_PAGE);
     const mode = await page.evaluate(() => (window as unknown as { campataAr: { frame: { mode: string } } }).campataAr.frame.mode);
@@ -128,10 +116,8 @@ async function main(): Promise<void> {
     const bigEncode = big.map((b) => b.encode_ms), bigStall = big.map((b) => b.stall_ms);
     console.log(`  12 MP (4000x3000) through the encoder worker, ${big.length} runs: encode + pose + hash p50 ${percentile(bigEncode, 50).toFixed(0)} ms (JPEG ${(big[0]!.bytes / 1e6).toFixed(1)} MB); longest main-thread stall meanwhile p50 ${percentile(bigStall, 50)} ms, max ${Math.max(...bigStall)} ms`);
     console.log(`  recording per XR frame (${FRAMES} frames): p50 ${(recording.p50 * 1000).toFixed(1)} us, p95 ${(recording.p95 * 1000).toFixed(1)} us, p99 ${(recording.p99 * 1000).toFixed(1)} us, max ${recording.max.toFixed(2)} ms; the page clock's resolution ${(recording.resolution * 1000).toFixed(1)} us`);
-    await replay.close();
   } finally {
-    await browser.close();
-    await platform.stop();
+    await close();
   }
 }
 

@@ -14,11 +14,7 @@
  */
 
 import { writeFile } from 'node:fs/promises';
-import { chromium } from '@playwright/test';
-import { simulate, atPhoneRate } from '../e2e/ar/sessions.ts';
-import { CHROMIUM_ARGS } from '../e2e/replay/chromium.ts';
-import { PageReplay } from '../e2e/replay/replay-page.ts';
-import { startPlatform } from '../e2e/support/platform.ts';
+import { openRegisteredArPage } from './registered-ar-page.ts';
 
 const arg = (name: string, fallback: string) => {
   const i = process.argv.indexOf(`--${name}`);
@@ -33,16 +29,8 @@ interface TraceEvent {
 }
 
 async function main(): Promise<void> {
-  const platform = await startPlatform();
-  const browser = await chromium.launch({
-    executablePath: process.env.CAMPATA_CHROMIUM ?? '/usr/bin/chromium',
-    args: [...CHROMIUM_ARGS, '--use-fake-device-for-media-stream', '--use-fake-ui-for-media-stream'],
-  });
+  const { browser, replay, close } = await openRegisteredArPage();
   try {
-    const session = atPhoneRate(await simulate('open-sky', 6, 120));
-    const replay = await PageReplay.open(browser, { baseURL: platform.url, token: platform.token, until_s: 45 });
-    await replay.connectAndStart();
-    await replay.run(session.records);
     const page = replay.page;
     // A first photo opens the camera and starts the worker: not what a capture costs afterwards.
     await shoot(page);
@@ -75,10 +63,8 @@ async function main(): Promise<void> {
       console.log(`  shot ${k + 1}: longest task ${(worst.dur! / 1000).toFixed(1)} ms wall, ${((worst.tdur ?? 0) / 1000).toFixed(1)} ms CPU, posted by ${origin(worst)} (${over50} of ${tasks.length} tasks over 50 ms); inside: ${inside.join('; ') || 'no traced event'}`);
       console.log(`          most CPU in one task: ${((busiest.tdur ?? 0) / 1000).toFixed(1)} ms (${(busiest.dur! / 1000).toFixed(1)} ms wall), posted by ${origin(busiest)}`);
     }
-    await replay.close();
   } finally {
-    await browser.close();
-    await platform.stop();
+    await close();
   }
 }
 
