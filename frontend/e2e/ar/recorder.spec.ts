@@ -2,8 +2,9 @@
  * The session recorder in Chromium's IndexedDB (e2e/pages/recorder.html): an hour at 60 Hz (a
  * simulated minute's walk with an NMEA receiver, `campata sim`, recorded sixty times back to back:
  * 216,000 XR poses, 43,200 receiver values, 3,600 fixes) is kept whole and reads back in time order;
- * a recording stops whole at its size limit; and when a new one starts, the oldest kept recordings
- * beyond the total budget are pruned, the newest kept.
+ * a recording stops whole at its size limit; when a new one starts, the oldest kept recordings
+ * beyond the total budget are pruned, the newest kept; one kept by the store's first version is
+ * listed after the upgrade.
  */
 
 import { expect, test } from '@playwright/test';
@@ -69,4 +70,13 @@ test('a recording stops whole at its size limit, and starting one prunes the old
   expect(next.pruned).toContain(minute.id);
   expect(next.pruned).not.toContain(capped.id);
   expect(next.kept.map((k) => k.id)).toEqual([capped.id, next.id]);
+});
+
+test('a recording kept by the first version of the store (chunks only) is listed with its size after the upgrade', async ({ page }) => {
+  await page.goto('/e2e/pages/recorder.html');
+  await page.waitForFunction(() => 'campataRecorder' in window);
+  const chunks = ['{"type":"meta","format":"campata-session","version":1,"source":"device"}\n{"type":"xr","t":1}\n', '{"type":"xr","t":2}\n'];
+  const r = await page.evaluate((c) => (window as unknown as { campataRecorder: { fromVersion1(c: string[]): Promise<{ id: string; kept: { id: string; bytes: number; lines: number }[]; text: string }> } }).campataRecorder.fromVersion1(c), chunks);
+  expect(r.kept.map((k) => ({ id: k.id, bytes: k.bytes, lines: k.lines }))).toEqual([{ id: r.id, bytes: chunks.join('').length, lines: 3 }]);
+  expect(r.text).toBe(chunks.join(''));
 });

@@ -47,4 +47,24 @@ async function record(walk: Body[], repeats: number, options: RecorderOptions = 
   };
 }
 
-(window as unknown as { campataRecorder: { record: typeof record } }).campataRecorder = { record };
+/** A recording as version 1 of the database kept it (chunks only), then the recorder opened on it. */
+async function fromVersion1(chunks: string[]) {
+  const db = await new Promise<IDBDatabase>((resolve, reject) => {
+    const req = indexedDB.open('campata-recordings', 1);
+    req.onupgradeneeded = () => req.result.createObjectStore('chunks');
+    req.onsuccess = () => resolve(req.result);
+    req.onerror = () => reject(req.error);
+  });
+  const id = crypto.randomUUID();
+  await new Promise<void>((resolve, reject) => {
+    const tx = db.transaction('chunks', 'readwrite');
+    chunks.forEach((text, k) => tx.objectStore('chunks').put(text, `${id}:${String(k).padStart(6, '0')}`));
+    tx.oncomplete = () => resolve();
+    tx.onerror = () => reject(tx.error);
+  });
+  db.close();
+  const recorder = await SessionRecorder.open();
+  return { id, kept: await recorder.kept(), text: await recorder.text(id) };
+}
+
+(window as unknown as { campataRecorder: { record: typeof record; fromVersion1: typeof fromVersion1 } }).campataRecorder = { record, fromVersion1 };
