@@ -14,6 +14,14 @@ if str(REPO_ROOT) not in sys.path:
 
 from tests.backend.testdata import missing_data, shared_data_dir  # noqa: E402
 
+# Log scraping: no secret the tests create appears in any log line (tests/backend/log_scraping.py).
+from tests.backend.log_scraping import (  # noqa: E402, F401
+    no_secret_in_any_log_line,
+    pytest_configure,
+    pytest_runtest_protocol,
+    pytest_sessionfinish,
+)
+
 
 @pytest.fixture(scope="session")
 def shared_data() -> Path:

@@ -21,6 +21,8 @@ from typing import NamedTuple
 
 import httpx
 
+from tests.backend.log_scraping import scan_log_file
+
 READY_TIMEOUT_S = 30.0
 STOP_TIMEOUT_S = 10.0
 ORACLE_QUERY_TIMEOUT_S = 20
@@ -167,6 +169,7 @@ def _serving(
                 return
             finally:
                 _stop(process)
+                scan_log_file(log_path, "server log")
 
 
 def _stop(process: subprocess.Popen) -> None:
