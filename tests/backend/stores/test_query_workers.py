@@ -212,3 +212,16 @@ def test_snapshots_go_once_superseded_and_unread_and_all_with_the_store(
     finally:
         store.close()
     assert not snapshots.exists()
+
+
+def test_a_worker_that_ended_while_idle_is_replaced_without_failing_a_query(
+        workers: QueryWorkers, disk_graph: EmbeddedGraphStore) -> None:
+    _run(workers, disk_graph, "ASK {}")
+    while len(workers._idle) < workers.size:  # every worker started and idle
+        threading.Event().wait(0.05)
+    for pid in workers.pids():
+        os.kill(pid, 9)
+    for pid in list(workers.pids()):
+        while _alive(pid):
+            threading.Event().wait(0.02)
+    assert _run(workers, disk_graph, "ASK {}").body.endswith(b"true}")

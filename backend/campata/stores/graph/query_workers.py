@@ -155,6 +155,9 @@ class QueryWorkers:
             raise ValueError(f"memory_limit_mb must be at least 1, not {memory_limit_mb!r}")
         deadline = time.monotonic() + timeout_s
         worker = self._acquire(deadline, timeout_s)
+        while worker.process.poll() is not None:  # ended while idle (killed from outside): take another
+            self._release(worker, keep=False)
+            worker = self._acquire(deadline, timeout_s)
         keep = False
         try:
             try:
