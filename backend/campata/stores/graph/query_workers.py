@@ -13,7 +13,8 @@ campata.stores.graph.query_workers``) that answers one query at a time over a so
 * **Memory limit.** Before each query the worker caps its own address space (``RLIMIT_AS``,
   setrlimit(2)) at what it uses now plus the query's allowance; an allocation past it fails, the
   worker ends, and the caller gets :class:`QueryMemoryError`. The limit is lifted again to send the
-  answer.
+  answer. A worker whose memory stays grown by more than one allowance after a query answers it
+  and ends (a fresh one takes its place), so the caps cannot creep up query after query.
 * **Isolation.** Workers start with ``spawn`` semantics (a new interpreter: no stores, threads or
   locks of the server) and die with the server (``PR_SET_PDEATHSIG``). A worker that crashes is
   replaced like one that overran; the others go on answering.
@@ -167,8 +168,8 @@ class QueryWorkers:
                 kind, value = worker.connection.recv()
             except (EOFError, OSError):
                 raise self._died(worker, memory_limit_mb) from None
-            keep = kind != "memory"
-            if kind == "result":
+            keep = kind not in ("memory", "last result")
+            if kind in ("result", "last result"):
                 return value
             if kind == "memory":
                 raise QueryMemoryError(_memory_message(memory_limit_mb))
@@ -312,6 +313,7 @@ def serve(connection: Connection) -> None:
     """Answer requests from the supervisor until it closes the connection."""
     opened_key: tuple[object, ...] | None = None
     store: GraphStore | None = None
+    opened_size = 0
     connection.send("ready")
     while True:
         try:
@@ -324,6 +326,7 @@ def serve(connection: Connection) -> None:
                     store.close()
                 store, opened_key = None, None
                 store, opened_key = reader.open(), reader.key
+                opened_size = _address_space_bytes()
             reader.prepare(store)
             with _address_space_limit(memory_limit_bytes):
                 answer = store.query(call.query, call.result_format, limit=call.limit, dataset=call.dataset)
@@ -333,6 +336,11 @@ def serve(connection: Connection) -> None:
         except Exception as error:  # noqa: BLE001 - every failure goes back to the supervisor
             connection.send(("error", _sendable(error)))
             continue
+        # Memory that stayed taken after the queries (a fragmented heap) would raise every later
+        # query's cap: past one allowance of it, this worker answers and ends; a fresh one follows.
+        if _address_space_bytes() > opened_size + memory_limit_bytes:
+            connection.send(("last result", answer))
+            return
         connection.send(("result", answer))
 
 
