@@ -147,7 +147,8 @@ START_ATTEMPTS = 3
 
 @contextlib.contextmanager
 def _serving(
-    command: Callable[[int], list[str]], ready_path: str, log_path: Path, env: dict[str, str] | None
+    command: Callable[[int], list[str]], ready_path: str, log_path: Path, env: dict[str, str] | None,
+    ready_timeout_s: float = READY_TIMEOUT_S,
 ) -> Iterator[tuple[int, subprocess.Popen]]:
     """Start ``command(port)`` until it is ready on a free port; yield the port and the process;
     always stop it."""
@@ -160,7 +161,7 @@ def _serving(
             )
             try:
                 try:
-                    _wait_ready(process, f"http://127.0.0.1:{port}{ready_path}", log_path)
+                    _wait_ready(process, f"http://127.0.0.1:{port}{ready_path}", log_path, ready_timeout_s)
                 except ServerStartError:
                     if attempt < START_ATTEMPTS and process.poll() is not None:
                         continue  # exited at start, most likely on a port taken meanwhile: try another
@@ -183,8 +184,8 @@ def _stop(process: subprocess.Popen) -> None:
         process.wait()
 
 
-def _wait_ready(process: subprocess.Popen, url: str, log_path: Path) -> None:
-    deadline = time.monotonic() + READY_TIMEOUT_S
+def _wait_ready(process: subprocess.Popen, url: str, log_path: Path, timeout_s: float) -> None:
+    deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if process.poll() is not None:
             raise ServerStartError(f"{process.args[0]} exited with code {process.returncode}: {_tail(log_path)}")
@@ -194,7 +195,7 @@ def _wait_ready(process: subprocess.Popen, url: str, log_path: Path) -> None:
         except httpx.TransportError:
             pass
         time.sleep(0.05)
-    raise ServerStartError(f"{process.args[0]} was not ready at {url} after {READY_TIMEOUT_S:g} s: {_tail(log_path)}")
+    raise ServerStartError(f"{process.args[0]} was not ready at {url} after {timeout_s:g} s: {_tail(log_path)}")
 
 
 def _tail(log_path: Path, size: int = 2000) -> str:
