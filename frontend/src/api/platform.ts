@@ -74,8 +74,8 @@ export class PlatformError extends Error {
 }
 
 const TOKEN_KEY = 'campata.token';
-const CSRF_COOKIE = 'campata_csrf';
-const CSRF_HEADER = 'X-CSRF-Token';
+export const CSRF_COOKIE = 'campata_csrf';
+export const CSRF_HEADER = 'X-CSRF-Token';
 
 /** The CSRF token of this browser's session, from its (readable) cookie; null when not signed in. */
 export function csrfToken(cookies: string | null = typeof document === 'undefined' ? null : document.cookie): string | null {

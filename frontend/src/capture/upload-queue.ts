@@ -55,6 +55,11 @@ export interface UploadQueueOptions {
   /** Unix ms (for the queued_at stamp). */
   now?: () => number;
   random?: () => number;
+  /**
+   * A Web Lock held while uploading: the page's queue and the service worker's background upload
+   * (background-upload.ts) take the same one, so a photo is not sent by both at once.
+   */
+  lock?: string;
 }
 
 export class UploadQueue {
@@ -102,7 +107,10 @@ export class UploadQueue {
       this.again = true;
       return;
     }
-    this.running = this.drain().finally(() => {
+    const locks = typeof navigator === 'undefined' ? undefined : navigator.locks;
+    const lock = this.options.lock;
+    const drain: Promise<void> = lock && locks ? locks.request(lock, () => this.drain()).then(() => undefined) : this.drain();
+    this.running = drain.finally(() => {
       this.running = null;
       if (this.again) {
         this.again = false;

@@ -33,6 +33,7 @@ import { PhotoStore } from '../capture/photo-store.ts';
 import { PoseHistory } from '../capture/pose-history.ts';
 import { RearCamera } from '../capture/rear-camera.ts';
 import { UploadQueue, platformSender } from '../capture/upload-queue.ts';
+import { PHOTO_UPLOAD_LOCK, requestPhotoSync } from '../capture/background-upload.ts';
 
 const el = <T extends HTMLElement>(selector: string): T => {
   const found = document.querySelector<T>(selector);
@@ -79,7 +80,12 @@ const photosReady = (async () => {
     uploads = new UploadQueue({
       store: await PhotoStore.open(),
       send: platformSender('', () => platform.headers()),
-      onChange: (state) => hud.showPhotos(state.blocked && !navigator.onLine ? { ...state, blocked: say.noNetwork } : state),
+      lock: PHOTO_UPLOAD_LOCK,
+      onChange: (state) => {
+        hud.showPhotos(state.blocked && !navigator.onLine ? { ...state, blocked: say.noNetwork } : state);
+        // Photos that cannot go now: the service worker sends them when the network is back, even with the page closed.
+        if (state.blocked && state.waiting > 0) void requestPhotoSync().catch(() => undefined);
+      },
     });
     photoCapture = new PhotoCapture({ history: poses, encoder, queue: uploads, camera, xr: () => xr });
     await uploads.start();

@@ -8,7 +8,8 @@ export function registerServiceWorker(): void {
   if (!import.meta.env.PROD || !('serviceWorker' in navigator) || !window.isSecureContext) return;
   void (async () => {
     try {
-      await navigator.serviceWorker.register('/sw.js', { scope: '/' });
+      // A module worker (sw.ts imports the page's photo upload): Chrome 91, Safari 15, Firefox 147.
+      await navigator.serviceWorker.register('/sw.js', { scope: '/', type: 'module' });
       const ready = await navigator.serviceWorker.ready;
       const urls = [location.pathname, ...performance.getEntriesByType('resource').map((e) => e.name)];
       ready.active?.postMessage({ type: 'cache-urls', urls });

@@ -3,8 +3,12 @@
  * Pages are network-first (a fresh deployment wins, the cached copy serves offline); hashed build
  * files and icons are cache-first (their names change when their content does). The API is never
  * cached here: the models' geometry lives in the loader's IndexedDB cache, their records with the
- * page (xr/nearby.ts), so what the inspector saw last is what opens offline.
+ * page (xr/nearby.ts), so what the inspector saw last is what opens offline. Photos that wait are
+ * uploaded from here on Background Sync (capture/background-upload.ts). A module worker: it imports
+ * the page's photo store and upload queue.
  */
+
+import { PHOTO_SYNC_TAG, uploadWaitingPhotos } from '../capture/background-upload.ts';
 
 const sw = self as unknown as ServiceWorkerGlobalScope;
 
@@ -20,6 +24,12 @@ sw.addEventListener('install', (event) => {
     await Promise.all(PAGES.map((page) => cache.add(page).catch(() => undefined)));
     await sw.skipWaiting();
   })());
+});
+
+/** Background Sync (capture/background-upload.ts): the photos that wait, uploaded once the browser is online again, the page closed or not. */
+sw.addEventListener('sync' as 'message', (event) => {
+  const sync = event as unknown as ExtendableEvent & { tag: string };
+  if (sync.tag === PHOTO_SYNC_TAG) sync.waitUntil(uploadWaitingPhotos());
 });
 
 sw.addEventListener('activate', (event) => {
