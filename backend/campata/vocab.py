@@ -80,6 +80,20 @@ def model_iri(model_id: str) -> str:
     return f"urn:campata:model:{_safe(model_id)}"
 
 
+def model_georeference_iri(model_id: str) -> str:
+    """The named graph of a model's georeference revisions (kept apart from the model graph, which a
+    re-conversion replaces).
+
+    >>> model_georeference_iri("m1")
+    'urn:campata:model:m1:georeference'
+    """
+    return model_iri(model_id) + GEOREFERENCE_GRAPH_SUFFIX
+
+
+GEOREFERENCE_GRAPH_SUFFIX = ":georeference"
+"""A model's georeference revisions graph is its model graph's IRI with this appended."""
+
+
 def element_iri(model_id: str, global_id: str) -> str:
     return f"{model_iri(model_id)}:element:{_safe(global_id)}"
 

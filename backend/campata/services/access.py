@@ -14,7 +14,8 @@ author's organisations read it, its author and their inspectors move it into a s
 platform admins.
 
 :func:`readable_graphs` gives the named graphs of the knowledge graph a user may query: the graphs
-of their organisations' scenes and of the models in those scenes (every graph for a platform admin).
+of their organisations' scenes, of the models in those scenes and of those models' georeference
+revisions (every graph for a platform admin).
 """
 
 from __future__ import annotations
@@ -172,7 +173,8 @@ _ORGANISATION_PREFIX = vocab.organisation_iri("")
 
 def readable_graphs(graph: GraphStore, user: User) -> set[str]:
     """The named graphs of ``graph`` the user may query: each scene graph of an organisation they
-    are a member of and the graph of each model in those scenes; every graph for a platform admin.
+    are a member of, the graph of each model in those scenes and its georeference revisions
+    (:func:`campata.vocab.model_georeference_iri`); every graph for a platform admin.
     Read from the scene graphs themselves (their ``campata:organisation``, absent on a scene made
     before organisations: the default one), so it holds for any process that shares the graph
     store."""
@@ -191,4 +193,5 @@ def readable_graphs(graph: GraphStore, user: User) -> set[str]:
             readable.add(str(row["g"]))
             if row.get("model"):
                 readable.add(str(row["model"]))
+                readable.add(str(row["model"]) + vocab.GEOREFERENCE_GRAPH_SUFFIX)
     return readable

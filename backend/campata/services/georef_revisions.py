@@ -81,14 +81,7 @@ class GeoreferenceRevision:
         return dict(self.__dict__)
 
 
-def revisions_graph_iri(model_id: str) -> str:
-    """The named graph of a model's georeference revisions (kept apart from the model graph, which a
-    re-conversion replaces).
-
-    >>> revisions_graph_iri("m1")
-    'urn:campata:model:m1:georeference'
-    """
-    return f"{vocab.model_iri(model_id)}:georeference"
+revisions_graph_iri = vocab.model_georeference_iri
 
 
 def revision_iri(model_id: str, number: int) -> str:

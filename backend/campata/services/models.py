@@ -525,11 +525,11 @@ def register_jobs(platform: Platform) -> None:
 
 
 def delete_model(platform: Platform, model_id: str) -> None:
-    """Delete a model: catalogue entry, model graph, lake objects, index entries.
+    """Delete a model: catalogue entry, model graph and georeference revisions, lake objects, index entries.
 
     Order (see the module docstring): 1. index status ``deleting`` (hides it; undone on failure),
     2. commit point: remove the catalogue entry from the scene graph (undone: status restored),
-    3. idempotent clean-up: drop the model graph, delete its lake objects (the IFC file only when no
+    3. idempotent clean-up: drop the model graph and its revisions graph, delete its lake objects (the IFC file only when no
     other model shares it), delete its index rows. A failure in 3 raises DeletionIncompleteError;
     repeating the call (or the next start) finishes it.
     """
@@ -565,6 +565,7 @@ def delete_model(platform: Platform, model_id: str) -> None:
 
 def _finish_deletion(p: Platform, model: ModelRecord) -> None:
     p.graph.drop_graph(vocab.model_iri(model.id))
+    p.graph.drop_graph(vocab.model_georeference_iri(model.id))
     p.lake.delete_prefix(model_prefix(model.id))
     with _source_lock:
         if p.index.source_key_references(model.source_key, excluding=model.id) == 0:

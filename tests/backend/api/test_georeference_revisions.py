@@ -70,16 +70,22 @@ def test_a_height_correction_is_a_new_revision_seen_by_everyone_with_its_author_
     assert rev["registration"] == REGISTRATION
     assert rev["previous"]["altitude_m"] == before["altitude_m"] and rev["georeference"]["altitude_m"] == after["altitude_m"]
 
-    # The provenance is in the graph, in PROV terms, where a SPARQL reader finds it.
-    graph = app.state.platform.graph
-    rows = graph.select(f"""
+    # The provenance is in the graph, in PROV terms, where a SPARQL reader of the scene (a viewer
+    # of its organisation) finds it.
+    answer = client.post("/sparql", headers={**viewer, "Accept": "application/sparql-results+json"}, data={"query": f"""
 PREFIX prov: <{vocab.PROV}> PREFIX c: <{vocab.CAMPATA}>
 SELECT ?who ?when ?prev ?mode WHERE {{ GRAPH <{revisions_graph_iri(model_id)}> {{
   ?r a c:GeoreferenceRevision ; c:ofModel <{vocab.model_iri(model_id)}> ; prov:wasAttributedTo ?who ;
-     prov:generatedAtTime ?when ; c:previousAltitudeM ?prev ; c:registrationMode ?mode }} }}""")
+     prov:generatedAtTime ?when ; c:previousAltitudeM ?prev ; c:registrationMode ?mode }} }}"""})
+    assert answer.status_code == 200, answer.text
+    rows = answer.json()["results"]["bindings"]
     assert len(rows) == 1
-    assert rows[0]["who"] == vocab.user_iri("ines") and rows[0]["mode"] == "rtk"
-    assert rows[0]["prev"] == before["altitude_m"] and str(rows[0]["when"]) == rev["created_at"]
+    assert rows[0]["who"]["value"] == vocab.user_iri("ines") and rows[0]["mode"]["value"] == "rtk"
+    assert float(rows[0]["prev"]["value"]) == before["altitude_m"] and rows[0]["when"]["value"] == rev["created_at"]
+
+    # Deleting the model takes its revisions with it.
+    assert client.delete(f"/api/models/{model_id}", headers=manager).status_code == 204
+    assert revisions_graph_iri(model_id) not in app.state.platform.graph.named_graphs()
 
 
 def test_a_viewer_cannot_correct_and_a_stale_correction_is_refused(env):
