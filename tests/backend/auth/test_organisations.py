@@ -67,6 +67,41 @@ def test_the_graphs_another_organisation_may_query_leave_out_the_viaduct(world: 
     assert refused.status_code == 403
 
 
+def _sparql(world: World, caller: str, query: str):
+    return world.client.post("/sparql", data={"query": query},
+                             headers={**world.headers[caller], "Accept": "application/sparql-results+json"})
+
+
+def test_sparql_reaches_only_the_callers_graphs_whatever_the_query_names(world: World):
+    model, scene = vocab.model_iri(world.ids["model_id"]), vocab.scene_iri(world.ids["scene_id"])
+    other_scene = vocab.scene_iri(world.ids["other_scene_id"])
+    element = f'FILTER (STR(?o) = "{world.ids["global_id"]}")'
+    asks = {
+        "the default graph": f"ASK {{ ?s ?p ?o {element} }}",
+        "GRAPH ?g": f"ASK {{ GRAPH ?g {{ ?s ?p ?o {element} }} }}",
+        "GRAPH <model>": f"ASK {{ GRAPH <{model}> {{ ?s ?p ?o }} }}",
+        "a property path": f"ASK {{ ?x (!<urn:x-none>)+ ?o {element} }}",
+        "a sub-query": f"ASK {{ {{ SELECT ?o WHERE {{ GRAPH ?g {{ ?s ?p ?o }} }} }} {element} }}",
+    }
+    for what, query in asks.items():
+        assert _sparql(world, "viewer", query).json()["boolean"] is True, what
+        assert _sparql(world, "other manager", query).json()["boolean"] is False, what
+        assert _sparql(world, "admin", query).json()["boolean"] is True, what
+    graphs = "SELECT DISTINCT ?g WHERE { GRAPH ?g { ?s ?p ?o } }"
+    listed = {b["g"]["value"] for b in _sparql(world, "other manager", graphs).json()["results"]["bindings"]}
+    assert listed == {other_scene}
+    assert {scene, model} <= {b["g"]["value"] for b in _sparql(world, "viewer", graphs).json()["results"]["bindings"]}
+    # A query naming another organisation's graph is refused, as the protocol's dataset is.
+    for query in (f"ASK FROM <{model}> {{ ?s ?p ?o }}", f"ASK FROM NAMED <{scene}> {{ GRAPH ?g {{ ?s ?p ?o }} }}",
+                  f"PREFIX m: <{model[:-len(world.ids['model_id'])]}> ASK FROM m:{world.ids['model_id']} {{ ?s ?p ?o }}"):
+        refused = _sparql(world, "other manager", query)
+        assert refused.status_code == 403 and model in refused.text or scene in refused.text, query
+    # Their own graph named in FROM is theirs to query, and only it.
+    own = _sparql(world, "viewer", f"ASK FROM <{model}> {{ ?s ?p ?o {element} }}")
+    assert own.status_code == 200 and own.json()["boolean"] is True
+    assert _sparql(world, "viewer", f"ASK FROM <{scene}> {{ ?s ?p ?o {element} }}").json()["boolean"] is False
+
+
 def test_a_photo_of_another_organisation_near_the_viaduct_stays_out_of_its_scene(world: World):
     client, h = world.client, world.headers
     data, _ = pier_photo(world.ids, seed=77)  # it would show pier P01 in the viaduct's scene

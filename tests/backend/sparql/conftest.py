@@ -63,7 +63,8 @@ class Endpoint:
     settings: Settings
     store: GraphStore
     headers: dict[str, str]
-    """Authorization for a viewer."""
+    """Authorization for a platform admin, who queries every graph of the store (the test graphs
+    belong to no scene; what a member of an organisation reads is tested in tests/backend/auth)."""
 
 
 def make_app(settings: Settings, store: GraphStore) -> FastAPI:
@@ -90,7 +91,7 @@ def sparql_settings(tmp_path: Path) -> Settings:
 @pytest.fixture
 def endpoint(graph_store: GraphStore, sparql_settings: Settings) -> Iterator[Endpoint]:
     load_elements(graph_store)
-    _, token = create_user_with_token(sparql_settings, "reader", Role.VIEWER)
+    _, token = create_user_with_token(sparql_settings, "reader", Role.ADMIN)
     app = make_app(sparql_settings, graph_store)
     with TestClient(app) as client:
         yield Endpoint(client, sparql_settings, graph_store, bearer(token))
@@ -109,7 +110,7 @@ class LiveEndpoint:
 def live_endpoint(graph_store: GraphStore, sparql_settings: Settings) -> Iterator[LiveEndpoint]:
     """/sparql served by a real uvicorn on a free loopback port, stopped after the test."""
     load_elements(graph_store)
-    _, token = create_user_with_token(sparql_settings, "reader", Role.VIEWER)
+    _, token = create_user_with_token(sparql_settings, "reader", Role.ADMIN)
     app = make_app(sparql_settings, graph_store)
     port = free_port()
     server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", lifespan="off"))

@@ -131,8 +131,8 @@ def test_a_token_given_is_used_and_a_bad_one_is_refused(serving):
     from campata.auth.testing import create_user_with_token
 
     env, _ = serving
-    _, viewer = create_user_with_token(_settings(env), "vito", "viewer")
-    result = CliRunner().invoke(app, ["sparql", NAMES, "--token", viewer], env=env)
+    _, admin = create_user_with_token(_settings(env), "ada", "admin")  # the graphs belong to no scene
+    result = CliRunner().invoke(app, ["sparql", NAMES, "--token", admin], env=env)
     assert result.exit_code == 0 and "5 rows" in result.stderr
     bad = CliRunner().invoke(app, ["sparql", NAMES], env={**env, "CAMPATA_TOKEN": "cmp_not-a-token"})
     assert bad.exit_code == 1 and "HTTP 401" in bad.stderr

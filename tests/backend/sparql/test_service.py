@@ -21,7 +21,7 @@ def test_the_sparql_service_answers_queries_over_the_platform_store(tmp_path: Pa
     store = EmbeddedGraphStore(settings.graph_dir)
     load_elements(store)
     store.close()
-    _, token = create_user_with_token(settings, "reader", Role.VIEWER)
+    _, token = create_user_with_token(settings, "reader", Role.ADMIN)  # the graphs belong to no scene
 
     with TestClient(create_app(settings)) as client:
         query = f'PREFIX ex: <{EX}> SELECT ?name WHERE {{ ?e ex:globalId "0BTBFw6f90Nfh9rP1dlXrb" ; ex:name ?name }}'

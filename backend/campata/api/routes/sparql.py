@@ -4,9 +4,11 @@ Implements the query operation of the SPARQL 1.1 Protocol (W3C Recommendation, 2
 
 - ``GET /sparql?query=...`` (§2.1.1), ``POST`` with ``application/x-www-form-urlencoded``
   (§2.1.2) or with an ``application/sparql-query`` body (§2.1.3);
-- the dataset is the union of all named graphs, or the one the query names (FROM, FROM NAMED), or
-  the one the request names with ``default-graph-uri`` and ``named-graph-uri`` (§2.1.4; they win
-  over the query's own), each of them a graph the caller may read (403 otherwise);
+- the dataset is the one the request names with ``default-graph-uri`` and ``named-graph-uri``
+  (§2.1.4; they win over the query's own), or the one the query names (FROM, FROM NAMED), each of
+  them a graph the caller may read (403 otherwise), or else the graphs the caller may read (those
+  of their organisations' scenes, :func:`caller_dataset`): their union as default graph, each of
+  them as a named graph; for a platform admin the union of all named graphs;
 - the answer is negotiated on ``Accept`` (RFC 9110 §12.5.1): SELECT and ASK as SPARQL Results JSON
   (default), XML, CSV or TSV; CONSTRUCT and DESCRIBE as Turtle (default), N-Triples, RDF/XML or
   JSON-LD (and N3, answered as Turtle, which N3 includes). A media type the Accept header names
@@ -51,6 +53,8 @@ from urllib.parse import parse_qsl
 
 import mimeparse
 import pyoxigraph
+from rdflib.plugins.sparql.algebra import translateQuery
+from rdflib.plugins.sparql.parser import parseQuery
 from fastapi import APIRouter, Depends, HTTPException, Request, status
 from fastapi.responses import Response
 from fastapi.security import HTTPAuthorizationCredentials
@@ -70,6 +74,7 @@ from campata.stores.graph.base import (
     SparqlSyntaxError,
     SparqlTimeoutError,
     SparqlUpdateNotAllowedError,
+    has_dataset_clause,
     query_form,
 )
 from campata.stores.graph.query_workers import (
@@ -339,25 +344,57 @@ def requested_dataset(protocol: ProtocolRequest) -> Dataset | None:
 
 
 def readable_graphs(graph: GraphStore, user: User) -> set[str]:
-    """The named graphs ``user`` may read: every graph of the store for a viewer and above (the
-    role ladder of :mod:`campata.auth.roles`); the one place to narrow it per scene."""
+    """The named graphs ``user`` may read (:func:`campata.services.access.readable_graphs`: those
+    of their organisations' scenes; every graph for a platform admin)."""
     from campata.services import access  # the organisations' scenes and their models
 
     return access.readable_graphs(graph, user)
 
 
-def _check_readable(dataset: Dataset, graph: GraphStore, user: User) -> None:
-    """403 for a graph of the store the caller may not read. A graph the store does not have is
-    an empty graph (the W3C protocol tests name one, data0.rdf), as for FROM."""
+def query_dataset_clause(text: str) -> Dataset | None:
+    """The dataset a query names with its own ``FROM`` and ``FROM NAMED`` (SPARQL 1.1 Query §13.2),
+    IRIs resolved against its prologue; None when it names none. 400 when the clauses cannot be read.
+
+    >>> query_dataset_clause("PREFIX ex: <http://ex/> SELECT * FROM ex:a FROM NAMED <http://b> WHERE { ?s ?p ?o }")
+    Dataset(default_graphs=('http://ex/a',), named_graphs=('http://b',))
+    >>> query_dataset_clause("SELECT * WHERE { ?s <http://ex/from> ?o }") is None
+    True
+    """
+    if not has_dataset_clause(text):
+        return None
+    try:
+        clauses = translateQuery(parseQuery(text)).algebra.get("datasetClause") or []
+    except Exception as error:  # rdflib's parser: pyparsing and its own errors
+        raise _bad_request(f"the query's FROM and FROM NAMED clauses could not be read: {error}") from None
+    defaults = tuple(dict.fromkeys(str(c["default"]) for c in clauses if "default" in c))
+    named = tuple(dict.fromkeys(str(c["named"]) for c in clauses if "named" in c))
+    return Dataset(defaults, named) if defaults or named else None
+
+
+def caller_dataset(graph: GraphStore, user: User, requested: Dataset | None, text: str) -> Dataset | None:
+    """The dataset a query of ``user`` runs over; None: the store's own (the union of every graph).
+
+    The dataset the request names (``default-graph-uri``, ``named-graph-uri``), else the one the
+    query names (FROM, FROM NAMED), else every graph the caller may read, as default graph (their
+    union) and as named graphs. So ``GRAPH ?g``, property paths and FROM reach only readable graphs.
+    A named graph the caller may not read is 403 (one the store does not have is an empty graph, as
+    the W3C protocol tests expect). A platform admin asking for no dataset gets the store's own."""
     readable = readable_graphs(graph, user)
-    existing = set(graph.named_graphs())
-    refused = [g for g in (*dataset.default_graphs, *dataset.named_graphs) if g in existing and g not in readable]
-    if refused:
-        raise HTTPException(
-            status.HTTP_403_FORBIDDEN,
-            detail=f"the graph <{refused[0]}> is not one you may read; list those you may with "
-            "SELECT DISTINCT ?g WHERE { GRAPH ?g { } }",
-        )
+    named = requested if requested is not None else query_dataset_clause(text)
+    if named is not None:
+        existing = set(graph.named_graphs())
+        refused = [g for g in (*named.default_graphs, *named.named_graphs) if g in existing and g not in readable]
+        if refused:
+            raise HTTPException(
+                status.HTTP_403_FORBIDDEN,
+                detail=f"the graph <{refused[0]}> is not one you may read; list those you may with "
+                "SELECT DISTINCT ?g WHERE { GRAPH ?g { } }",
+            )
+        return named
+    if user.platform_admin:
+        return None
+    graphs = tuple(sorted(readable))
+    return Dataset(graphs, graphs)
 
 
 def _read_only_refusal(what: str) -> str:
@@ -674,12 +711,11 @@ async def read_sparql(request: Request, user: SparqlReader, graph: GraphDep, set
         raise HTTPException(status.HTTP_406_NOT_ACCEPTABLE, detail=str(error)) from None
     timeout_s = _timeout_s(settings, protocol.first("timeout"))
     limit = settings.sparql_result_limit
-    if dataset is not None:
-        await run_in_threadpool(_check_readable, dataset, graph, user)
-
     # Relative IRIs resolve against the endpoint's address (SPARQL 1.1 Query §4.1.1.1 lets the
     # service choose the base); a BASE of the query's own comes after it and wins.
     base = f"BASE <{request.url.replace(query='')}> "
+    dataset = await run_in_threadpool(caller_dataset, graph, user, dataset, base + text)
+
     try:
         with _running_queries(request).slot(user, queries_per_user(settings), timeout_s):
             result, media_type = await run_in_threadpool(_run, graph, base + text, result_format, timeout_s, settings,
