@@ -554,13 +554,19 @@ class AuthStore:
             db.execute("UPDATE auth_sessions SET revoked_at = coalesce(revoked_at, ?) WHERE user_id = ?",
                        (_iso(self._clock()), row["id"]))
 
-    def change_password(self, name: str, current: str, new: str) -> None:
-        """The user's own change: ``current`` must be their password now."""
+    def change_password(self, name: str, current: str, new: str, client: str = "unknown") -> None:
+        """The user's own change: ``current`` must be their password now. A wrong one counts as a
+        failed sign-in of that name from ``client`` (so a stolen session cannot guess it freely)."""
         rows = self._read("SELECT password_hash FROM auth_users WHERE name = ?", (name,))
         if not rows:
             raise UserNotFoundError(f"no user named {name!r}")
+        user_key = name.casefold()[:64]
+        self._limit(user_key, client)
         hashed = rows[0]["password_hash"]
         if not passwords.verify_password(hashed or passwords.dummy_hash(), current) or hashed is None:
+            with self._transaction() as db:
+                db.execute("INSERT INTO auth_sign_in_failures (user_key, client, at) VALUES (?, ?, ?)",
+                           (user_key, client, time.time()))
             raise WrongPasswordError("the current password is not right")
         self.set_password(name, new)
 

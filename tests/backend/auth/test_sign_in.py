@@ -259,3 +259,17 @@ def test_another_sites_page_cannot_sign_the_browser_in(app_client):
     own = client.post("/api/auth/session", json={"name": "mara", "password": PASSWORD},
                       headers={"Origin": "https://testserver"})
     assert own.status_code == 200
+
+
+def test_guessing_the_current_password_to_change_it_meets_the_sign_in_limit(app_client):
+    client, _ = app_client
+    csrf = sign_in(client).json()["csrf_token"]
+    headers = {CSRF_HEADER: csrf}
+    for i in range(SessionPolicy().failures_per_user):
+        guess = client.post("/api/auth/password", headers=headers,
+                            json={"current_password": f"guess number {i:04d}", "new_password": "a brand new passphrase"})
+        assert guess.status_code == 403
+    limited = client.post("/api/auth/password", headers=headers,
+                          json={"current_password": PASSWORD, "new_password": "a brand new passphrase"})
+    assert limited.status_code == 429 and int(limited.headers["retry-after"]) > 0
+    assert client.get("/api/users/me").status_code == 200  # nothing changed: still signed in

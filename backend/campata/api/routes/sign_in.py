@@ -93,11 +93,13 @@ def delete_session(request: Request, user: SignedInUser, auth: AuthStoreDep) -> 
 
 @router.post("/password", status_code=status.HTTP_204_NO_CONTENT,
              responses={403: {"description": "The current password is not right."},
+                        429: {"description": "Too many wrong passwords; see Retry-After."},
                         422: {"description": "The new password does not meet the policy."}})
-def update_password(body: PasswordChange, user: SignedInUser, auth: AuthStoreDep) -> Response:
-    """Change your own password; every browser signed in as you is signed out, this one too."""
+def update_password(body: PasswordChange, request: Request, user: SignedInUser, auth: AuthStoreDep) -> Response:
+    """Change your own password; every browser signed in as you is signed out, this one too. A
+    wrong current password counts against the sign-in limits (429 past them)."""
     with answers():
-        auth.change_password(user.name, body.current_password, body.new_password)
+        auth.change_password(user.name, body.current_password, body.new_password, _client(request))
     log.info("user %r changed their password", user.name)
     response = Response(status_code=status.HTTP_204_NO_CONTENT)
     _clear(response)
