@@ -44,6 +44,8 @@ export class RearCamera {
   private video: HTMLVideoElement | null = null;
   private videoSize = { width: 0, height: 0 };
   private frames: Worker | null = null;
+  /** The frame worker reads the camera's frames. */
+  private streaming = false;
   private nextId = 1;
   private readonly waiting = new Map<number, { arrived_s: number | null; resolve: (f: { bitmap: ImageBitmap; t_s: number }) => void; reject: (e: Error) => void }>();
   /** The still size to ask takePhoto() for (undefined: its default), or null: no stills. */
@@ -95,34 +97,53 @@ export class RearCamera {
     await this.open();
   }
 
+  /**
+   * Starts the frame worker before the camera opens (call at the start of AR, with the network
+   * still there): its script is loaded, and kept by the service worker, before a photo needs it.
+   */
+  prepare(): void {
+    this.frameWorker();
+  }
+
+  private frameWorker(): Worker | null {
+    const Processor = (globalThis as unknown as { MediaStreamTrackProcessor?: TrackProcessorCtor }).MediaStreamTrackProcessor;
+    if (!Processor || typeof Worker === 'undefined') return null;
+    if (this.frames) return this.frames;
+    const worker = new Worker(new URL('./frame-worker.ts', import.meta.url), { type: 'module', name: 'campata-camera' });
+    worker.onmessage = (event: MessageEvent<FrameResponse>) => {
+      const r = event.data;
+      const waiter = this.waiting.get(r.id);
+      if (!waiter) return;
+      // The frame's time: when it reached the page, on the page's clock.
+      if (r.type === 'arrived') return void (waiter.arrived_s = performance.now() / 1000);
+      this.waiting.delete(r.id);
+      if (r.type === 'frame') waiter.resolve({ bitmap: r.bitmap, t_s: waiter.arrived_s ?? performance.now() / 1000 });
+      else waiter.reject(new Error(r.error));
+    };
+    // A worker that cannot start (its script not loaded, offline) leaves the frames to the main thread.
+    worker.onerror = (event) => this.stopFrameWorker(`the camera frame worker failed: ${event.message || 'worker error'}`);
+    this.frames = worker;
+    return worker;
+  }
+
   /** Video frames through the frame worker, where the browser can hand it the track's frames. */
   private startFrameWorker(track: MediaStreamTrack): void {
     const Processor = (globalThis as unknown as { MediaStreamTrackProcessor?: TrackProcessorCtor }).MediaStreamTrackProcessor;
-    if (!Processor || typeof Worker === 'undefined') return;
+    const worker = this.frameWorker();
+    if (!Processor || !worker) return;
     try {
       const { readable } = new Processor({ track });
-      const worker = new Worker(new URL('./frame-worker.ts', import.meta.url), { type: 'module', name: 'campata-camera' });
-      worker.onmessage = (event: MessageEvent<FrameResponse>) => {
-        const r = event.data;
-        const waiter = this.waiting.get(r.id);
-        if (!waiter) return;
-        // The frame's time: when it reached the page, on the page's clock.
-        if (r.type === 'arrived') return void (waiter.arrived_s = performance.now() / 1000);
-        this.waiting.delete(r.id);
-        if (r.type === 'frame') waiter.resolve({ bitmap: r.bitmap, t_s: waiter.arrived_s ?? performance.now() / 1000 });
-        else waiter.reject(new Error(r.error));
-      };
-      worker.onerror = (event) => this.stopFrameWorker(`the camera frame worker failed: ${event.message || 'worker error'}`);
       worker.postMessage({ type: 'frames', readable } satisfies FrameRequest, [readable as unknown as Transferable]);
-      this.frames = worker;
+      this.streaming = true;
     } catch {
-      this.frames = null; // a stream that cannot be transferred: frames on the main thread
+      this.stopFrameWorker('the camera frames cannot be handed to a worker'); // frames on the main thread
     }
   }
 
   private stopFrameWorker(why: string): void {
     this.frames?.terminate();
     this.frames = null;
+    this.streaming = false;
     for (const w of this.waiting.values()) w.reject(new Error(why));
     this.waiting.clear();
   }
@@ -169,9 +190,13 @@ export class RearCamera {
         this.stillsOff = `takePhoto failed: ${error instanceof Error ? error.message : String(error)}`;
       }
     }
-    if (this.frames) {
-      const { bitmap, t_s } = await this.nextFrame(this.frames);
-      return { bitmap, t_s, kind: 'video-frame', bracket_s: null, video };
+    if (this.frames && this.streaming) {
+      try {
+        const { bitmap, t_s } = await this.nextFrame(this.frames);
+        return { bitmap, t_s, kind: 'video-frame', bracket_s: null, video };
+      } catch {
+        // The worker failed (stopped): this frame and the next from the main thread.
+      }
     }
     const bitmap = this.grabber ? await this.grabber.grabFrame() : await createImageBitmap(this.video!);
     return { bitmap, t_s: performance.now() / 1000, kind: 'video-frame', bracket_s: null, video };
@@ -179,7 +204,7 @@ export class RearCamera {
 
   /** Where video frames are converted: 'worker' (off the main thread) or 'main-thread'. */
   get frameSource(): 'worker' | 'main-thread' {
-    return this.frames ? 'worker' : 'main-thread';
+    return this.frames && this.streaming ? 'worker' : 'main-thread';
   }
 
   dispose(): void {

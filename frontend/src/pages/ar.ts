@@ -235,6 +235,7 @@ el('#start').addEventListener('click', async () => {
   engine = createEstimator('campata');
   poses.clear();
   encoder.warmUp();
+  camera.prepare();
   // Recordings and queued photos are worth keeping: ask the browser not to evict them under storage pressure.
   void navigator.storage?.persist?.();
   void recorder?.start(newMeta('device', {
