@@ -104,7 +104,7 @@ export class SceneBrowser {
   interactiveMs: number | null = null;
   private readonly abort = new AbortController();
 
-  constructor(private readonly api: BrowserApi, private readonly dom: SceneBrowserDom, private link: SceneLink, private readonly role: string,
+  constructor(private readonly api: BrowserApi, private readonly dom: SceneBrowserDom, private link: SceneLink, private role: string,
     /** The page's loader, warmed up early (the browser disposes it). */
     loader?: ModelLoader) {
     this.loader = loader ?? new ModelLoader({ headers: () => api.headers() });
@@ -170,6 +170,8 @@ export class SceneBrowser {
       const [scene, models] = await Promise.all([data.scene, data.models]);
       performance.mark('campata:scene-data');
       this.scene = scene;
+      // What this person may do here is their role in the scene's organisation.
+      if (scene.your_role !== undefined) this.role = scene.your_role ?? '';
       this.models = models;
       document.title = `${scene.name} · ${t('app.title')}`;
       this.dom.sceneName.textContent = scene.name;
