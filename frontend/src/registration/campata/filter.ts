@@ -126,6 +126,10 @@ export class RegistrationFilter {
   private readonly F = new Float64Array(N * N);
   private readonly T = new Float64Array(N * N);
   private readonly ph = new Float64Array(N);
+  /** F's non-zeros per row: columns, values and count. */
+  private readonly fCols = new Int32Array(N * N);
+  private readonly fVals = new Float64Array(N * N);
+  private readonly fCount = new Int32Array(N);
   private predicted: FilterEpoch = { a: [0, 0, 0], s: 0, t: 0 };
 
   /** Correlation length of the horizontal drift rate, metres walked (Infinity: a random walk). */
@@ -196,25 +200,33 @@ export class RegistrationFilter {
     F[(I_D + 1) * N + I_D + 1] = phiH;
     F[(I_D + 2) * N + I_D + 2] = phiV;
     for (let i = 0; i < 3; i++) F[(I_Z + i) * N + I_Z + i] = phiZ;
-    // Pp = F P F^T + Q
-    const P = this.P, Pp = this.Pp, T = this.T;
+    // Pp = F P F^T + Q, over the non-zeros of F's rows (at most four of eleven).
+    const P = this.P, Pp = this.Pp, T = this.T, fc = this.fCols, fv = this.fVals, fn = this.fCount;
     for (let i = 0; i < N; i++) {
+      let n = 0;
+      for (let k = 0; k < N; k++) {
+        const f = F[i * N + k]!;
+        if (f !== 0) {
+          fc[i * N + n] = k;
+          fv[i * N + n] = f;
+          n++;
+        }
+      }
+      fn[i] = n;
+    }
+    for (let i = 0; i < N; i++) {
+      const n = fn[i]!;
       for (let j = 0; j < N; j++) {
         let acc = 0;
-        for (let k = 0; k < N; k++) {
-          const f = F[i * N + k]!;
-          if (f !== 0) acc += f * P[k * N + j]!;
-        }
+        for (let q = 0; q < n; q++) acc += fv[i * N + q]! * P[fc[i * N + q]! * N + j]!;
         T[i * N + j] = acc;
       }
     }
-    for (let i = 0; i < N; i++) {
-      for (let j = 0; j < N; j++) {
+    for (let j = 0; j < N; j++) {
+      const n = fn[j]!;
+      for (let i = 0; i < N; i++) {
         let acc = 0;
-        for (let k = 0; k < N; k++) {
-          const f = F[j * N + k]!;
-          if (f !== 0) acc += T[i * N + k]! * f;
-        }
+        for (let q = 0; q < n; q++) acc += T[i * N + fc[j * N + q]!]! * fv[j * N + q]!;
         Pp[i * N + j] = acc;
       }
     }
