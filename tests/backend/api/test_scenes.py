@@ -17,9 +17,11 @@ def test_a_manager_creates_a_scene_that_viewers_list_and_read(any_api: Api) -> N
     assert r.status_code == 201
     scene = r.json()
     assert scene["name"] == "Volto Santo" and scene["model_count"] == 0
+    assert scene["organisation"] == "default" and scene["your_role"] == "manager"
+    as_viewer = {**scene, "your_role": "viewer"}  # the same scene, with the viewer's role in its organisation
     listed = api.client.get("/api/scenes", headers=api.as_("viewer")).json()
-    assert listed["count"] == 1 and listed["data"][0] == scene
-    assert api.client.get(f"/api/scenes/{scene['id']}", headers=api.as_("viewer")).json() == scene
+    assert listed["count"] == 1 and listed["data"][0] == as_viewer
+    assert api.client.get(f"/api/scenes/{scene['id']}", headers=api.as_("viewer")).json() == as_viewer
     # the scene graph is the source of truth: SPARQL sees the scene
     assert api.platform.graph.ask(
         f"ASK {{ GRAPH <{vocab.scene_iri(scene['id'])}> {{ ?s a <{vocab.CAMPATA}Scene> ; "
