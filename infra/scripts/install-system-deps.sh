@@ -7,8 +7,8 @@ need=()
 command -v exiftool >/dev/null || need+=(libimage-exiftool-perl)
 command -v g++ >/dev/null || need+=(g++)  # host build of the RTK firmware core (frontend/src/rtk/firmware.test.ts)
 command -v caddy >/dev/null || need+=(caddy)  # parses and validates infra/caddy/Caddyfile in tests
-command -v java >/dev/null || need+=(openjdk-17-jre-headless)  # Apache Jena's rsparql (tests/backend/sparql/test_jena.py)
-command -v mvn >/dev/null || need+=(maven)  # resolves Jena from Maven Central (tests/backend/sparql/jena/pom.xml)
+command -v java >/dev/null || need+=(openjdk-17-jre-headless)  # Apache Jena: rsparql (tests/backend/sparql/test_jena.py), Fuseki (tests/backend/fuseki.py)
+command -v mvn >/dev/null || need+=(maven)  # resolves Jena from Maven Central (tests/backend/sparql/jena/pom.xml, tests/backend/fuseki-server/pom.xml)
 [ -f /usr/share/proj/egm96_15.gtx ] || need+=(proj-data)  # the EGM96 geoid grid (backend/campata/geo/geoid.py)
 [ ${#need[@]} -eq 0 ] && exit 0
 SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO=sudo

@@ -95,9 +95,14 @@ def remote_graph(oxigraph_endpoint: OxigraphEndpoint):
     store.close()
 
 
-@pytest.fixture(params=["embedded", "remote"])
+# The second SPARQL 1.1 server: Apache Jena Fuseki with TDB2 (tests/backend/fuseki.py).
+from tests.backend.fuseki import fuseki_endpoint, fuseki_graph  # noqa: E402, F401
+
+
+@pytest.fixture(params=["embedded", "remote", "fuseki"])
 def graph_store(request: pytest.FixtureRequest):
-    """Each graph store implementation in turn, fresh and empty."""
+    """Each graph store implementation in turn, fresh and empty: the embedded store, and the remote
+    store on `oxigraph serve` and on Fuseki."""
     return request.getfixturevalue(f"{request.param}_graph")
 
 

@@ -16,7 +16,9 @@ from SPARQLWrapper.SPARQLExceptions import QueryBadFormed, Unauthorized
 from .conftest import EX, MODEL_A, MODEL_B, TRIPLES_A, TRIPLES_B, LiveEndpoint
 
 PREFIX = f"PREFIX ex: <{EX}> PREFIX bot: <https://w3id.org/bot#>\n"
-NAMES = PREFIX + "SELECT ?name WHERE { ?e a bot:Element ; ex:name ?name } ORDER BY ?name"
+# By the names' text: SPARQL leaves the order of a simple literal and a language-tagged one ("Deck
+# span 1"@en) to the store (SPARQL 1.1 Query §15.1); Oxigraph and Fuseki order them differently.
+NAMES = PREFIX + "SELECT ?name WHERE { ?e a bot:Element ; ex:name ?name } ORDER BY STR(?name)"
 ASK_PIER = PREFIX + 'ASK { ?e ex:globalId "2O2Fr$t4X7Zf8NOew3FLOH" }'
 CONSTRUCT_IDS = PREFIX + "CONSTRUCT { ?e ex:globalId ?id } WHERE { ?e ex:globalId ?id }"
 DESCRIBE_DECK = f"DESCRIBE <{EX}deck1>"

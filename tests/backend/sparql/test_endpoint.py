@@ -23,7 +23,9 @@ from .conftest import EX, MODEL_A, MODEL_B, TRIPLES_A, TRIPLES_B, Endpoint
 
 PREFIX = f"PREFIX ex: <{EX}> PREFIX bot: <https://w3id.org/bot#>\n"
 NAME_BY_GLOBAL_ID = PREFIX + 'SELECT ?element ?name WHERE { ?element ex:globalId "1kTvXnbbzCWw8lcMd1dR4o" ; ex:name ?name }'
-ALL_NAMES = PREFIX + "SELECT ?name WHERE { ?e a bot:Element ; ex:name ?name } ORDER BY ?name"
+# By the names' text: SPARQL leaves the order of a simple literal and a language-tagged one ("Deck
+# span 1"@en) to the store (SPARQL 1.1 Query §15.1); Oxigraph and Fuseki order them differently.
+ALL_NAMES = PREFIX + "SELECT ?name WHERE { ?e a bot:Element ; ex:name ?name } ORDER BY STR(?name)"
 EXPECTED_NAMES = ["Abutment A1", 'Bearing B1, "east"', "Deck span 1", "Pier P1", "Pier P2"]
 PIERS_CONSTRUCT = PREFIX + (
     "PREFIX ifc: <https://standards.buildingsmart.org/IFC/DEV/IFC4_3/OWL#>\n"

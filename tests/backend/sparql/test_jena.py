@@ -5,7 +5,7 @@ rsparql has no option for an HTTP header, so it reaches the endpoint through a l
 that adds the viewer's bearer token, as an authenticating reverse proxy in front of a deployment
 would; everything else of each request (method, Accept, body) is Jena's own. Java and Maven come
 with the machine (infra/scripts/install-system-deps.sh installs them elsewhere); the Jena jars are
-resolved from tests/backend/sparql/jena/pom.xml once, cached in ~/.m2 (the classpath in ~/.cache/campata).
+resolved from tests/backend/sparql/jena/pom.xml once (tests/backend/maven.py).
 """
 
 from __future__ import annotations
@@ -13,7 +13,6 @@ from __future__ import annotations
 import http.server
 import io
 import json
-import shutil
 import subprocess
 import threading
 from collections.abc import Iterator
@@ -23,6 +22,8 @@ import httpx
 import pytest
 import rdflib
 
+from tests.backend.maven import JavaMissing, maven_classpath
+
 from .conftest import EX, LiveEndpoint
 
 POM = Path(__file__).with_name("jena") / "pom.xml"
@@ -30,31 +31,12 @@ PREFIX = f"PREFIX ex: <{EX}> PREFIX bot: <https://w3id.org/bot#> "
 EXPECTED_NAMES = ["Abutment A1", 'Bearing B1, "east"', "Deck span 1", "Pier P1", "Pier P2"]
 
 
-CLASSPATH_CACHE = Path.home() / ".cache" / "campata" / "jena-cli-classpath.txt"
-"""The resolved classpath, kept beside Maven's cache: Maven's own start takes longer than the test."""
-
-
 @pytest.fixture(scope="session")
 def jena_classpath() -> str:
-    if not (shutil.which("java") and shutil.which("mvn")):
-        pytest.skip("Java and Maven are needed for Jena's rsparql (infra/scripts/install-system-deps.sh)")
-    if CLASSPATH_CACHE.exists():
-        cached = CLASSPATH_CACHE.read_text().strip()
-        if cached.startswith(str(POM.stat().st_mtime_ns) + "\n"):
-            classpath = cached.split("\n", 1)[1]
-            if all(Path(jar).is_file() for jar in classpath.split(":")):
-                return classpath
-    out = CLASSPATH_CACHE.with_suffix(".new")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    done = subprocess.run(
-        ["mvn", "-q", "-B", "-f", str(POM), "dependency:build-classpath", f"-Dmdep.outputFile={out}"],
-        capture_output=True, text=True, timeout=600,
-    )
-    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
-    classpath = out.read_text().strip()
-    out.write_text(f"{POM.stat().st_mtime_ns}\n{classpath}")
-    out.replace(CLASSPATH_CACHE)
-    return classpath
+    try:
+        return maven_classpath(POM, "jena-cli-classpath.txt")
+    except JavaMissing as error:
+        pytest.skip(f"Jena's rsparql needs Java and Maven: {error}")
 
 
 @pytest.fixture

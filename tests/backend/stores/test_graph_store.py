@@ -1,5 +1,7 @@
-"""One conformance suite for both graph stores: every test runs on the embedded pyoxigraph store and
-on a remote store talking to a real `oxigraph serve` (the `graph_store` fixture).
+"""One conformance suite for the graph stores: every test runs on the embedded pyoxigraph store and
+on the remote store talking to two real SPARQL 1.1 servers, `oxigraph serve` and Apache Jena Fuseki
+with TDB2 (the `graph_store` fixture). Where SPARQL leaves a behaviour to the server, the test says
+what each one does (FROM_IS_THE_DEFAULT_GRAPH).
 
 Expected answers are worked out from the test data with rdflib (an independent RDF library) or by
 hand, and the serialised answers are parsed back with rdflib, json and csv.
@@ -19,6 +21,7 @@ from rdflib.compare import isomorphic
 from rdflib.query import Result
 
 from campata.stores.graph.base import (
+    Dataset,
     GraphStore,
     QueryForm,
     RdfFormat,
@@ -352,6 +355,44 @@ def test_a_query_too_long_for_a_url_still_answers(hundreds: GraphStore) -> None:
 def test_from_named_restricts_the_graphs_a_query_sees(loaded: GraphStore) -> None:
     rows = loaded.select(f"SELECT DISTINCT ?g FROM NAMED <{G2}> WHERE {{ GRAPH ?g {{ ?s ?p ?o }} }}")
     assert rows == [{"g": G2}]
+
+
+NAMES = f"SELECT ?n WHERE {{ ?s <{EX}name> ?n }}"
+NAMES_IN_NAMED_GRAPHS = f"SELECT ?n WHERE {{ GRAPH ?g {{ ?s <{EX}name> ?n }} }}"
+
+
+def names(store: GraphStore, query: str, dataset: Dataset | None = None) -> list[str]:
+    body = json.loads(store.query(query, ResultFormat.JSON, dataset=dataset).body)
+    return sorted(binding["n"]["value"] for binding in body["results"]["bindings"])
+
+
+def test_a_dataset_given_with_the_query_is_the_one_it_runs_over(loaded: GraphStore) -> None:
+    # G1 names the concrete "C35/45", G2 the scene "Volto Santo".
+    assert names(loaded, NAMES) == ["C35/45", "Volto Santo"]
+    assert names(loaded, NAMES, Dataset(default_graphs=(G2,))) == ["Volto Santo"]
+    assert names(loaded, NAMES, Dataset(default_graphs=(G1, G2))) == ["C35/45", "Volto Santo"]
+    assert names(loaded, NAMES, Dataset(named_graphs=(G1,))) == []  # an empty default graph
+    assert names(loaded, NAMES_IN_NAMED_GRAPHS, Dataset(named_graphs=(G1,))) == ["C35/45"]
+    assert names(loaded, NAMES_IN_NAMED_GRAPHS, Dataset(default_graphs=(G1, G2))) == []
+    # The dataset given replaces the query's own (SPARQL 1.1 Protocol §2.1.4).
+    from_g1 = f"SELECT ?n FROM <{G1}> WHERE {{ ?s <{EX}name> ?n }}"
+    assert names(loaded, from_g1, Dataset(default_graphs=(G2,))) == ["Volto Santo"]
+
+
+FROM_IS_THE_DEFAULT_GRAPH = {"embedded": True, "fuseki": True, "remote": False}
+"""Whether the store makes a query's ``FROM`` graphs its default graph, as SPARQL 1.1 Query §13.2
+says. ``oxigraph serve --union-default-graph`` (0.5) keeps the union of every graph instead; the
+``/sparql`` endpoint sends a query's FROM as the protocol's dataset, which every store honours."""
+
+
+def test_from_in_the_query_is_its_default_graph_where_the_store_follows_section_13_2(
+    loaded: GraphStore, request: pytest.FixtureRequest
+) -> None:
+    answer = names(loaded, f"SELECT ?n FROM <{G2}> WHERE {{ ?s <{EX}name> ?n }}")
+    if FROM_IS_THE_DEFAULT_GRAPH[request.node.callspec.params["graph_store"]]:
+        assert answer == ["Volto Santo"]
+    else:
+        assert answer == ["C35/45", "Volto Santo"]
 
 
 def test_limits_must_be_meaningful_numbers(hundreds: GraphStore) -> None:

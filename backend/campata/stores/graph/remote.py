@@ -1,11 +1,14 @@
 """The remote graph store: any SPARQL 1.1 Query, Update and Graph Store HTTP Protocol endpoint.
 
 Used when one machine is outgrown (Oxigraph server, Fuseki, GraphDB, QLever, Neptune...); tested
-against ``oxigraph serve --union-default-graph``. The server must answer queries over the union of
-its named graphs by default, as the embedded store does (Oxigraph: ``--union-default-graph``;
-Fuseki: ``tdb2:unionDefaultGraph true``; GraphDB and Neptune do it by default). How such a server
-treats a query's own ``FROM`` is its own: Oxigraph 0.5 with ``--union-default-graph`` keeps the union
-as default graph despite ``FROM`` (it honours ``FROM NAMED``), where the embedded store follows §13.2.
+against ``oxigraph serve --union-default-graph`` and Apache Jena Fuseki 5.6 with TDB2 (the graph
+store conformance suite runs on both). The server must answer queries over the union of its named
+graphs by default, as the embedded store does (Oxigraph: ``--union-default-graph``; Fuseki:
+``tdb2:unionDefaultGraph true``; GraphDB and Neptune do it by default). How such a server treats a
+query's own ``FROM`` is its own: Oxigraph 0.5 with ``--union-default-graph`` keeps the union as
+default graph despite ``FROM`` (it honours ``FROM NAMED``), where Fuseki and the embedded store follow
+SPARQL 1.1 Query §13.2; a ``dataset`` given with the query (protocol parameters, which replace the
+query's own) is honoured by both servers.
 
 Protocol use: queries go by GET (SPARQL 1.1 Protocol §2.1.1), or POSTed form-encoded when long
 (§2.1.2), asking for SPARQL JSON results or N-Triples; updates are POSTed as ``application/sparql-update`` (§2.2.2); a graph is
@@ -15,7 +18,8 @@ replaced with ``PUT ?graph=<iri>`` streaming the file and removed with ``DELETE 
 
 A query with ``SERVICE`` is refused before it is sent, as by the embedded store.
 
-Errors: HTTP 400 is :class:`SparqlSyntaxError` (or :class:`RdfSyntaxError` for a graph upload);
+Errors: HTTP 400 is :class:`SparqlSyntaxError` (with pyoxigraph's parser's message where it finds
+the error too, so that it reads alike whatever the server) or :class:`RdfSyntaxError` for a graph upload;
 connection failures and 5xx are :class:`GraphStoreError`; a query past its time limit is
 :class:`SparqlTimeoutError`. The time limit is enforced here (the connection is dropped at the
 deadline, checked between solutions and on every network read); stopping the evaluation on the server is
@@ -183,6 +187,9 @@ class RemoteGraphStore(GraphStore):
                 timeout=self._timeout(seconds),
                 **request,  # type: ignore[arg-type]
             ) as response:
+                if response.status_code == 400:
+                    response.read()
+                    raise SparqlSyntaxError(_syntax_error_message(query, response.text.strip()))
                 self._raise_for_status(response, syntax_error=SparqlSyntaxError, action="query")
                 reader = _DeadlineReader(response.iter_bytes(), deadline)
                 media_type = response.headers.get("content-type", "").split(";")[0].strip()
@@ -224,12 +231,15 @@ class RemoteGraphStore(GraphStore):
                 body: object = stack.enter_context(open(data, "rb"))
             else:
                 body = _chunks(data)  # unknown length: chunked transfer encoding
+            # A server may answer a bad graph before reading all of it and then close the connection
+            # without a `Connection: close` (Fuseki 5.6 on Jetty 12 does): one kept for the next
+            # request would fail it, so this connection serves this upload only (RFC 9112 §9.6).
             self._send(
                 "PUT",
                 self.store_url,
                 params={"graph": graph_iri},
                 content=body,
-                headers={"Content-Type": media_type},
+                headers={"Content-Type": media_type, "Connection": "close"},
                 syntax_error=RdfSyntaxError,
                 action=f"replacing graph <{graph_iri}>",
             )
@@ -348,6 +358,21 @@ def _parse_answer(reader: _DeadlineReader, media_type: str, form: QueryForm) -> 
     if results_format is None:
         raise GraphStoreError(f"the SPARQL endpoint answered in {media_type or 'an unnamed format'}, not SPARQL results")
     return ox.parse_query_results(reader, results_format)
+
+
+def _syntax_error_message(query: str, server_message: str) -> str:
+    """Why a query the server refused (400) does not parse: pyoxigraph's parser's message when it
+    refuses the query too (``error at LINE:COLUMN: expected ...``, the embedded store's words, which
+    the ``/sparql`` endpoint turns into a line, a column and a caret), since each server words its
+    own (Fuseki 5.6: ``Encountered ... at line 1, column 57``); else the server's message. Only
+    parsed, on an empty in-memory store: nothing is evaluated before the answer is iterated."""
+    try:
+        ox.Store().query(query)
+    except SyntaxError as error:
+        return str(error)
+    except (RuntimeError, ValueError):
+        pass
+    return server_message or "the SPARQL endpoint refused the query as malformed (HTTP 400)"
 
 
 def _chunks(stream: BinaryIO) -> Iterator[bytes]:
