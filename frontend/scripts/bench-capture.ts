@@ -6,8 +6,10 @@
  *
  * - Shutter to upload acknowledged (the platform's 201 and the photo out of the queue), wall time,
  *   p50/p95 over --shots presses, one after the other.
- * - Main-thread cost of a capture: the longest the page's event loop was held during each capture
- *   (a MessageChannel ping loop in the page; 1 ms resolution), p50/p95/max, and Long Tasks (> 50 ms).
+ * - Main-thread cost of a capture, from a Chrome trace of the presses (main-thread-tasks.ts): the
+ *   longest main-thread task of each capture in wall time and the most CPU time one task took,
+ *   p50/p95/max, and the tasks over 50 ms. (A ping loop in the page, as for the 12 MP figure below,
+ *   keeps a core busy itself and on this 2-core machine makes the tasks it measures longer.)
  * - The encoder worker on a 12 MP frame (4000 x 3000, drawn in the page): the worker's encode +
  *   pose + hash time and the page's longest event-loop stall meanwhile.
  * - Session recording per XR frame: the cost of appending one viewer pose to the page's recorder
@@ -18,6 +20,7 @@
  */
 
 import { percentile } from '../e2e/replay/truth.ts';
+import { cpu_ms, postedBy, TRACE_CATEGORIES, tasksAfterMarks, wall_ms } from './main-thread-tasks.ts';
 import { openRegisteredArPage } from './registered-ar-page.ts';
 
 const arg = (name: string, fallback: number) => {
@@ -45,26 +48,27 @@ window.__campataStall = async (work) => {
 };`;
 
 async function main(): Promise<void> {
-  const { replay, close } = await openRegisteredArPage();
+  const { browser, replay, close } = await openRegisteredArPage();
   try {
     const page = replay.page;
     await page.evaluate(MEASURE_IN_PAGE);
     const mode = await page.evaluate(() => (window as unknown as { campataAr: { frame: { mode: string } } }).campataAr.frame.mode);
 
-    const shots: { elapsed_ms: number; stall_ms: number; longTasks: number; width: number; height: number; encode_ms: number }[] = [];
+    const shots: { elapsed_ms: number; width: number; height: number; encode_ms: number }[] = [];
+    await browser.startTracing(page, { categories: TRACE_CATEGORIES });
     for (let k = 0; k < SHOTS; k++) {
-      shots.push(await page.evaluate(async () => {
+      shots.push(await page.evaluate(async (k) => {
         type Ar = { capture: { taken: number; last: { width: number; height: number; encode_ms: number } }; uploads: { current: { waiting: number; uploaded: number } } };
         const ar = (window as unknown as { campataAr: Ar }).campataAr;
-        const stall = (window as unknown as { __campataStall: (w: () => Promise<unknown>) => Promise<{ elapsed_ms: number; stall_ms: number; longTasks: number }> }).__campataStall;
         const before = ar.uploads.current.uploaded;
-        const r = await stall(async () => {
-          (document.querySelector('#shutter') as HTMLButtonElement).click();
-          while (ar.uploads.current.uploaded === before) await new Promise((resolve) => setTimeout(resolve, 1));
-        });
-        return { ...r, width: ar.capture.last.width, height: ar.capture.last.height, encode_ms: ar.capture.last.encode_ms };
-      }));
+        performance.mark(`campata:shot:${k}`);
+        const started = Date.now();
+        (document.querySelector('#shutter') as HTMLButtonElement).click();
+        while (ar.uploads.current.uploaded === before) await new Promise((resolve) => setTimeout(resolve, 1));
+        return { elapsed_ms: Date.now() - started, width: ar.capture.last.width, height: ar.capture.last.height, encode_ms: ar.capture.last.encode_ms };
+      }, k));
     }
+    const { marks } = tasksAfterMarks(await browser.stopTracing(), 'campata:shot:');
 
     // 12 MP through the page's encoder worker (the fake camera gives less), with a pose to write.
     const big: { stall_ms: number; elapsed_ms: number; encode_ms: number; bytes: number }[] = [];
@@ -87,12 +91,13 @@ async function main(): Promise<void> {
       }));
     }
 
-    const elapsed = shots.map((s) => s.elapsed_ms), stalls = shots.map((s) => s.stall_ms);
+    const elapsed = shots.map((s) => s.elapsed_ms);
+    const longest = marks.map((m) => wall_ms(m.longest)), busiest = marks.map((m) => cpu_ms(m.busiest));
     const encode = shots.map((s) => s.encode_ms);
     console.log(`capture benchmark: ${SHOTS} shots, fake camera ${shots[0]?.width}x${shots[0]?.height}, engine mode ${mode}, loopback platform`);
     console.log(`  shutter -> upload acknowledged: p50 ${percentile(elapsed, 50).toFixed(0)} ms, p95 ${percentile(elapsed, 95).toFixed(0)} ms, max ${Math.max(...elapsed)} ms`);
     console.log(`  worker encode + pose + hash: p50 ${percentile(encode, 50).toFixed(1)} ms, p95 ${percentile(encode, 95).toFixed(1)} ms`);
-    console.log(`  main thread, longest event-loop stall per capture: p50 ${percentile(stalls, 50)} ms, p95 ${percentile(stalls, 95)} ms, max ${Math.max(...stalls)} ms; long tasks (> 50 ms): ${shots.reduce((n, s) => n + s.longTasks, 0)}`);
+    console.log(`  main thread per capture (trace): longest task p50 ${percentile(longest, 50).toFixed(1)} ms, p95 ${percentile(longest, 95).toFixed(1)} ms, max ${Math.max(...longest).toFixed(1)} ms wall; most CPU in one task p50 ${percentile(busiest, 50).toFixed(1)} ms, max ${Math.max(...busiest).toFixed(1)} ms; tasks over 50 ms: ${marks.reduce((n, m) => n + m.over50, 0)}; slowest posted by ${postedBy(marks.reduce((a, b) => (wall_ms(b.longest) > wall_ms(a.longest) ? b : a)).longest)}`);
     // Recording: one XR record per frame appended to the running recording, timed on the real clock
     // (the replay runtime moves performance.now; Performance.prototype.now is the browser's).
     const recording = await page.evaluate(async (frames) => {

@@ -14,6 +14,7 @@
  */
 
 import { writeFile } from 'node:fs/promises';
+import { cpu_ms, postedBy, TRACE_CATEGORIES, tasksAfterMarks, wall_ms } from './main-thread-tasks.ts';
 import { openRegisteredArPage } from './registered-ar-page.ts';
 
 const arg = (name: string, fallback: string) => {
@@ -23,46 +24,25 @@ const arg = (name: string, fallback: string) => {
 const SHOTS = Number(arg('shots', '5'));
 const TRACE = arg('trace', '');
 
-interface TraceEvent {
-  name: string; cat: string; ph: string; ts: number; dur?: number; tdur?: number; pid: number; tid: number;
-  args?: { data?: { url?: string; functionName?: string }; name?: string; src_file?: string; src_func?: string };
-}
-
 async function main(): Promise<void> {
   const { browser, replay, close } = await openRegisteredArPage();
   try {
     const page = replay.page;
     // A first photo opens the camera and starts the worker: not what a capture costs afterwards.
     await shoot(page);
-    await browser.startTracing(page, { categories: ['devtools.timeline', 'disabled-by-default-devtools.timeline', 'v8.execute', 'blink.user_timing', 'toplevel', 'v8'] });
+    await browser.startTracing(page, { categories: TRACE_CATEGORIES });
     for (let k = 0; k < SHOTS; k++) await shoot(page);
     const buffer = await browser.stopTracing();
     if (TRACE) await writeFile(TRACE, buffer);
-    const events = (JSON.parse(buffer.toString('utf8')) as { traceEvents: TraceEvent[] }).traceEvents;
-    // The page's main thread: the renderer thread named CrRendererMain that ran the shots' user timing marks.
-    const names = new Map<string, string>();
-    for (const e of events) if (e.ph === 'M' && e.name === 'thread_name') names.set(`${e.pid}:${e.tid}`, e.args?.name ?? '');
-    const mark = events.find((e) => e.name === 'campata:shot:0');
-    const main = mark ? `${mark.pid}:${mark.tid}` : [...names].find(([, n]) => n === 'CrRendererMain')?.[0];
-    const onMain = events.filter((e) => `${e.pid}:${e.tid}` === main && e.ph === 'X' && e.dur !== undefined);
-    const shotMarks = events.filter((e) => e.name.startsWith('campata:shot:') && `${e.pid}:${e.tid}` === main).sort((a, b) => a.ts - b.ts);
-    console.log(`capture profile: ${SHOTS} shots after a first one, main thread ${main} (${names.get(main ?? '') ?? '?'})`);
-    for (let k = 0; k < shotMarks.length; k++) {
-      const from = shotMarks[k]!.ts, to = k + 1 < shotMarks.length ? shotMarks[k + 1]!.ts : Infinity;
-      const tasks = onMain.filter((e) => e.name === 'ThreadControllerImpl::RunTask' && e.ts >= from && e.ts < to).sort((a, b) => b.dur! - a.dur!);
-      const worst = tasks[0];
-      if (!worst) continue;
-      // Wall time (dur) and the thread's own CPU time (tdur): on a loaded machine a task can be long
-      // while its thread waits (descheduled, or blocked on another process).
-      const busiest = [...tasks].sort((a, b) => (b.tdur ?? 0) - (a.tdur ?? 0))[0]!;
-      const origin = (e: TraceEvent) => `${e.args?.src_func ?? '?'} (${e.args?.src_file?.split('/').pop() ?? '?'})`;
-      const inside = onMain.filter((e) => e !== worst && e.ts >= worst.ts && e.ts + e.dur! <= worst.ts + worst.dur!)
+    const { thread, events, marks } = tasksAfterMarks(buffer, 'campata:shot:');
+    console.log(`capture profile: ${SHOTS} shots after a first one, main thread ${thread}`);
+    marks.forEach(({ tasks, longest, busiest, over50 }, k) => {
+      const inside = events.filter((e) => e !== longest && e.ts >= longest.ts && e.ts + e.dur! <= longest.ts + longest.dur!)
         .sort((a, b) => b.dur! - a.dur!).slice(0, 8)
-        .map((e) => `${e.name}${e.args?.data?.functionName ? ` ${e.args.data.functionName}` : ''}${e.args?.data?.url ? ` ${e.args.data.url.split('/').pop()}` : ''} ${(e.dur! / 1000).toFixed(1)} ms`);
-      const over50 = tasks.filter((t) => t.dur! > 50_000).length;
-      console.log(`  shot ${k + 1}: longest task ${(worst.dur! / 1000).toFixed(1)} ms wall, ${((worst.tdur ?? 0) / 1000).toFixed(1)} ms CPU, posted by ${origin(worst)} (${over50} of ${tasks.length} tasks over 50 ms); inside: ${inside.join('; ') || 'no traced event'}`);
-      console.log(`          most CPU in one task: ${((busiest.tdur ?? 0) / 1000).toFixed(1)} ms (${(busiest.dur! / 1000).toFixed(1)} ms wall), posted by ${origin(busiest)}`);
-    }
+        .map((e) => `${e.name}${e.args?.data?.functionName ? ` ${e.args.data.functionName}` : ''}${e.args?.data?.url ? ` ${e.args.data.url.split('/').pop()}` : ''} ${wall_ms(e).toFixed(1)} ms`);
+      console.log(`  shot ${k + 1}: longest task ${wall_ms(longest).toFixed(1)} ms wall, ${cpu_ms(longest).toFixed(1)} ms CPU, posted by ${postedBy(longest)} (${over50} of ${tasks.length} tasks over 50 ms); inside: ${inside.join('; ') || 'no traced event'}`);
+      console.log(`          most CPU in one task: ${cpu_ms(busiest).toFixed(1)} ms (${wall_ms(busiest).toFixed(1)} ms wall), posted by ${postedBy(busiest)}`);
+    });
   } finally {
     await close();
   }
