@@ -531,8 +531,10 @@ def move_image(platform: Platform, sha256: str, scene_id: str | None) -> ImageRe
             old_triples = image_graph.image_triples(old, metadata=metadata, urls=urls, author_iri=author_iri)
             platform.graph.update(image_graph.move_image(target, sha256, old.scene_id, old_triples))
             raise
-    moved = store.get(sha256)
-    assert moved is not None
+        # Read back under the lock: a deletion waiting for it could remove the photo in between.
+        moved = store.get(sha256)
+    if moved is None:
+        raise ImageNotFoundError(sha256)
     return moved
 
 
