@@ -38,6 +38,8 @@ _TOKEN_RE = re.compile(r"^cmp_([A-Za-z0-9_-]{12})_([A-Za-z0-9_-]{43})$")
 def new_token() -> str:
     """A fresh random token (72-bit public prefix, 256-bit secret)."""
     prefix = secrets.token_urlsafe(PREFIX_BYTES)
+    while prefix.startswith("-"):  # `campata tokens revoke PREFIX` would read it as an option
+        prefix = secrets.token_urlsafe(PREFIX_BYTES)
     secret = secrets.token_urlsafe(SECRET_BYTES)
     # token_urlsafe may yield "_" which is also our separator; the regex anchors lengths, so
     # splitting is done by position, never by "_".

@@ -57,6 +57,13 @@ def test_tokens_create_prints_a_working_token_once(runner: CliRunner, env, setti
     assert token not in listed.stdout
 
 
+def test_no_token_prefix_reads_as_an_option():
+    # One in 64 prefixes began with "-": `campata tokens revoke PREFIX` then took it for an option.
+    from campata.auth.tokens import new_token, parse_token
+
+    assert not [p for p in (parse_token(new_token()) for _ in range(2000)) if p is None or p.startswith("-")]
+
+
 def test_tokens_revoke_stops_the_token(runner: CliRunner, env, settings: Settings):
     runner.invoke(app, ["users", "add", "ada"], env=env)
     token = runner.invoke(app, ["tokens", "create", "ada"], env=env).stdout.strip().splitlines()[-1]
