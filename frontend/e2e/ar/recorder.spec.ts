@@ -14,7 +14,7 @@ import { simulate } from './sessions.ts';
 type Body = Exclude<SessionRecord, MetaRecord>;
 interface Recorded {
   id: string; chars: number; lines: number; first: string; counts: Record<string, number>; lastT: number; backwards: number;
-  records: number; late: number; bytes: number; full: boolean; fullCalls: number; recorded_s: number;
+  records: number; late: number; bytes: number; full: boolean; fullCalls: number; recorded_s: number; writeFailures: string[];
   pruned: string[]; kept: { id: string; bytes: number; lines: number }[]; usage_bytes: number | null; quota_bytes: number | null;
 }
 
@@ -79,4 +79,24 @@ test('a recording kept by the first version of the store (chunks only) is listed
   const r = await page.evaluate((c) => (window as unknown as { campataRecorder: { fromVersion1(c: string[]): Promise<{ id: string; kept: { id: string; bytes: number; lines: number }[]; text: string }> } }).campataRecorder.fromVersion1(c), chunks);
   expect(r.kept.map((k) => ({ id: k.id, bytes: k.bytes, lines: k.lines }))).toEqual([{ id: r.id, bytes: chunks.join('').length, lines: 3 }]);
   expect(r.text).toBe(chunks.join(''));
+});
+
+test('a device that runs out of room ends the recording whole at the last chunk it took, and says why', async ({ page, context }) => {
+  test.setTimeout(300_000);
+  await page.goto('/e2e/pages/recorder.html');
+  await page.waitForFunction(() => 'campataRecorder' in window);
+  // The origin's storage quota cut to 1 MiB (DevTools Storage.overrideQuotaForOrigin): ten minutes at 60 Hz (7 MiB of log, some
+  // 2.3 MiB as Chromium stores it compressed) do not fit.
+  const cdp = await context.newCDPSession(page);
+  await cdp.send('Storage.overrideQuotaForOrigin', { origin: new URL(page.url()).origin, quotaSize: 2 ** 20 });
+  const r = await record(page, 10);
+  console.log(`out of room: ${r.lines} lines kept of ${10 * walk.length + 1}, ${(r.chars / 2 ** 20).toFixed(2)} MiB; ${JSON.stringify(r.writeFailures)}`);
+  expect(r.writeFailures).toHaveLength(1);
+  expect(r.writeFailures[0]).toMatch(/Quota/i);
+  expect(r.full).toBe(true);
+  expect(r.lines).toBeLessThan(10 * walk.length + 1);
+  expect(r.lines).toBeGreaterThan(1);
+  expect(r.backwards).toBe(0);
+  // What is kept is whole and says its own size.
+  expect(r.kept.find((k) => k.id === r.id)).toEqual({ id: r.id, bytes: r.chars, lines: r.lines });
 });

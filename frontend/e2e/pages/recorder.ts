@@ -14,7 +14,8 @@ type Body = Exclude<SessionRecord, MetaRecord>;
 
 async function record(walk: Body[], repeats: number, options: RecorderOptions = {}) {
   let fullCalls = 0;
-  const recorder = await SessionRecorder.open({ ...options, onFull: () => { fullCalls++; } });
+  const writeFailures: string[] = [];
+  const recorder = await SessionRecorder.open({ ...options, onFull: () => { fullCalls++; }, onWriteFailed: (why) => writeFailures.push(why) });
   const span = walk[walk.length - 1]!.t - walk[0]!.t + 1 / 60;
   const started = performance.now();
   const pruned = await recorder.start(newMeta('device', { created: new Date().toISOString(), device: { userAgent: navigator.userAgent } }));
@@ -41,7 +42,7 @@ async function record(walk: Body[], repeats: number, options: RecorderOptions = 
   const estimate = await navigator.storage?.estimate?.();
   return {
     id, chars: text.length, lines: lines.length, first: JSON.parse(lines[0]!).type as string, counts, lastT, backwards,
-    records: recorder.records, late: recorder.late, bytes: recorder.bytes, full: recorder.full, fullCalls, recorded_s,
+    records: recorder.records, late: recorder.late, bytes: recorder.bytes, full: recorder.full, fullCalls, recorded_s, writeFailures,
     pruned: pruned.map((p) => p.id), kept: kept.map((k) => ({ id: k.id, bytes: k.bytes, lines: k.lines })),
     usage_bytes: estimate?.usage ?? null, quota_bytes: estimate?.quota ?? null,
   };

@@ -148,7 +148,7 @@ async function refreshNearby(lat: number, lon: number, t: number): Promise<Nearb
 let recorder: SessionRecorder | null = null;
 const sessionUpload = el<HTMLButtonElement>('#session-upload');
 sessionUpload.disabled = true;
-const recorderReady = SessionRecorder.open({ onFull: () => tell(say.recordingFull) }).then(async (r) => {
+const recorderReady = SessionRecorder.open({ onFull: () => tell(say.recordingFull), onWriteFailed: (why) => tell(say.recordingWriteFailed(why)) }).then(async (r) => {
   recorder = r;
   // Recordings kept across a reload (or not uploaded before) can still be uploaded.
   sessionUpload.disabled = (await r.kept()).length === 0;

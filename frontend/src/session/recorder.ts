@@ -19,7 +19,8 @@
  * 512 MiB upload limit) and says so (`full`); the log up to there is whole. Before a recording
  * starts, the kept ones beyond `keepBytes` in all (default 1 GiB, room for `maxBytes` included) are
  * pruned oldest first, and `pruned` lists them: the device never fills up with old recordings.
- * Sizes are counted in characters of JSON text (bytes, as the log is ASCII).
+ * Sizes are counted in characters of JSON text (bytes, as the log is ASCII). A chunk the device
+ * refuses (its storage full) ends the recording whole at the last chunk written (`writeError`).
  */
 
 import type { MetaRecord, SessionRecord } from './types.ts';
@@ -60,6 +61,8 @@ export interface RecorderOptions {
   maxBytes?: number;
   /** Called once when the running recording reaches `maxBytes`. */
   onFull?: () => void;
+  /** Called once when the device refuses a chunk (storage full); the recording stops there. */
+  onWriteFailed?: (why: string) => void;
   /** The kept recordings together are pruned, oldest first, to this size when one starts (default 1 GiB). */
   keepBytes?: number;
 }
@@ -87,6 +90,9 @@ export class SessionRecorder {
   private readonly maxBytes: number;
   private readonly keepBytes: number;
   private readonly onFull: (() => void) | undefined;
+  private readonly onWriteFailed: ((why: string) => void) | undefined;
+  /** Why the device refused a chunk of the running recording, or null. */
+  writeError: string | null = null;
 
   private constructor(private readonly db: IDBDatabase, options: RecorderOptions) {
     this.lastId = typeof localStorage === 'undefined' ? null : localStorage.getItem(LAST_KEY);
@@ -96,6 +102,7 @@ export class SessionRecorder {
     this.maxBytes = options.maxBytes ?? 256 * 2 ** 20;
     this.keepBytes = options.keepBytes ?? 2 ** 30;
     this.onFull = options.onFull;
+    this.onWriteFailed = options.onWriteFailed;
   }
 
   static async open(options: RecorderOptions = {}): Promise<SessionRecorder> {
@@ -171,6 +178,7 @@ export class SessionRecorder {
     this.late = 0;
     this.bytes = first.length;
     this.full = false;
+    this.writeError = null;
     this.pruned = [];
     const info: RecordingInfo = { id: this.id, started: new Date().toISOString(), bytes: 0, lines: 0 };
     this.info = info;
@@ -235,14 +243,26 @@ export class SessionRecorder {
     this.chunk = [];
     // The chunk and the recording's size in one transaction: the entry never counts a chunk that is not there.
     this.writes = this.writes.then(() => new Promise<void>((resolve, reject) => {
+      if (this.writeError !== null) return resolve(); // stopped at an earlier failed chunk
       const tx = this.db.transaction([CHUNKS, RECORDINGS], 'readwrite');
       tx.objectStore(CHUNKS).put(text, key);
-      info.bytes += text.length;
-      info.lines += lines;
-      tx.objectStore(RECORDINGS).put({ ...info });
-      tx.oncomplete = () => resolve();
+      tx.objectStore(RECORDINGS).put({ ...info, bytes: info.bytes + text.length, lines: info.lines + lines });
+      tx.oncomplete = () => {
+        info.bytes += text.length;
+        info.lines += lines;
+        resolve();
+      };
       tx.onerror = () => reject(tx.error);
-    }));
+      tx.onabort = () => reject(tx.error ?? new Error('the chunk write was aborted'));
+    })).catch((error: unknown) => {
+      // The device refused the chunk (its storage is full): the recording ends whole at the last
+      // chunk written, and takes no more records.
+      this.writeError = error instanceof Error ? (error.message ? `${error.name}: ${error.message}` : error.name) : String(error);
+      this.full = true;
+      this.pending = [];
+      this.chunk = [];
+      this.onWriteFailed?.(this.writeError);
+    });
   }
 
   private put(store: string, value: unknown): Promise<void> {

@@ -133,6 +133,7 @@ export const say = {
   sessionUploaded: (duration_s: number, id: string) => `Session uploaded (${duration_s.toFixed(0)} s, ${id.slice(0, 12)}).`,
   sessionUploadFailed: (why: string) => `The session was not uploaded: ${why}`,
   recordingFull: 'The session recording is full (256 MB) and stopped here; upload it to start a new one with the next AR session.',
+  recordingWriteFailed: (why: string) => `This device has no room left for the session recording (${why}); it stopped here and what was recorded is kept. Upload it to free the space.`,
   recordingsPruned: (n: number) => `${n} old session recording${n === 1 ? ' was' : 's were'} deleted from this device to make room (never uploaded).`,
   correction: {
     offset: (dz_m: number, dyaw_deg: number) => `${dz_m >= 0 ? '+' : '−'}${Math.abs(dz_m).toFixed(2)} m, ${dyaw_deg >= 0 ? '+' : '−'}${Math.abs(dyaw_deg).toFixed(1)}° (not saved)`,
