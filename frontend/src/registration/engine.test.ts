@@ -453,7 +453,7 @@ describe('gates', () => {
       expect(p95(rr.holo(150))).toBeLessThan(0.04);
       expect(rr.outputs[rr.outputs.length - 1]!.mode).toBe('rtk');
     }
-  });
+  }, 30_000); // four 200 s walks through the nine-filter bank: 1.3 s at load 8, 6.4 s once at load 15 (past the default 5 s)
 
   it('takes XR poses again after a pause once five in a row carry on from the jump', () => {
     const est = createEstimator('campata');
