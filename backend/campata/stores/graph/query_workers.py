@@ -25,7 +25,8 @@ embedded store (:meth:`EmbeddedGraphStore.worker_reader`) or the remote endpoint
 only when asked for a different one.
 
 One pool serves the whole process (:func:`shared_query_workers`): the workers are warm across
-stores and requests, and the slot count is the most any caller asked for.
+stores and requests, and the slot count is the most any caller asked for. Linux only (the memory
+cap reads ``/proc/self/statm``; the platform's images are Linux).
 """
 
 from __future__ import annotations
