@@ -6,7 +6,8 @@ configured as a deployment would configure it for Campata (``tdb2:unionDefaultGr
 default graph of a query being the union of the named graphs) and served on a free loopback port:
 ``/campata/query`` (SPARQL 1.1 Query), ``/campata/update`` (SPARQL 1.1 Update) and
 ``/campata/store`` (Graph Store HTTP Protocol, read-write). Its queries stop after
-:data:`~tests.backend.servers.ORACLE_QUERY_TIMEOUT_S` (``arq:queryTimeout``), as Oxigraph's do.
+:data:`~tests.backend.servers.ORACLE_QUERY_TIMEOUT_S` (``arq:queryTimeout``), as Oxigraph's do;
+``/campata-short/query`` queries the same dataset with a time limit of :data:`SHORT_TIMEOUT_MS`.
 
 Without Java or Maven the tests that need Fuseki skip saying so, except under CI, where they fail:
 CI installs both (infra/scripts/install-system-deps.sh).
@@ -30,6 +31,8 @@ DATASET = "campata"
 MAIN_CLASS = "org.apache.jena.fuseki.main.cmds.FusekiMainCmd"
 JVM_OPTIONS = ["-Xmx1g", "-XX:+UseSerialGC", "-Xshare:auto"]
 """A small heap and the serial collector: the test data is small and the machine's cores are shared."""
+SHORT_TIMEOUT_MS = 500
+"""The time limit of the second query service, ``/campata-short/query``."""
 READY_TIMEOUT_S = 120.0
 """The JVM's start and Fuseki's first query take 10-15 s on a loaded two-core machine."""
 
@@ -50,6 +53,13 @@ PREFIX tdb2:   <http://jena.apache.org/2016/tdb#>
     fuseki:endpoint [ fuseki:operation fuseki:gsp-rw ; fuseki:name "store" ] ;
     fuseki:dataset <#dataset> .
 
+# The same dataset, queries stopped after {short_timeout_ms} ms: the server's own time limit, tested.
+<#short> rdf:type fuseki:Service ;
+    fuseki:name "{dataset}-short" ;
+    fuseki:endpoint [ fuseki:operation fuseki:query ; fuseki:name "query" ;
+                      ja:context [ ja:cxtName "arq:queryTimeout" ; ja:cxtValue "{short_timeout_ms}" ] ] ;
+    fuseki:dataset <#dataset> .
+
 <#dataset> rdf:type tdb2:DatasetTDB2 ;
     tdb2:location "{location}" ;
     tdb2:unionDefaultGraph true .
@@ -60,6 +70,11 @@ class FusekiEndpoint(NamedTuple):
     query_url: str
     update_url: str
     store_url: str
+
+    @property
+    def short_time_limit_query_url(self) -> str:
+        """Queries on the same dataset that Fuseki stops after :data:`SHORT_TIMEOUT_MS`."""
+        return self.query_url.replace(f"/{DATASET}/", f"/{DATASET}-short/")
 
 
 def fuseki_classpath() -> str:
@@ -76,6 +91,7 @@ def fuseki_server(tmp_dir: Path) -> Iterator[FusekiEndpoint]:
     config = tmp_dir / "fuseki-config.ttl"
     location = tmp_dir / "tdb2"
     config.write_text(CONFIG_TTL.replace("{timeout_ms}", str(ORACLE_QUERY_TIMEOUT_S * 1000))
+                      .replace("{short_timeout_ms}", str(SHORT_TIMEOUT_MS))
                       .replace("{dataset}", DATASET).replace("{location}", location.as_posix()))
 
     def command(port: int) -> list[str]:

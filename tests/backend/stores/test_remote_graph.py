@@ -1,14 +1,17 @@
-"""Behaviour specific to the remote SPARQL store: an endpoint that is down, stopped or wrong."""
+"""Behaviour specific to the remote SPARQL store: an endpoint that is down, stopped or wrong, and a
+server that stops a query at its own time limit (Fuseki, configured to)."""
 
 from __future__ import annotations
 
 import io
+import time
 from pathlib import Path
 
 import pytest
 
-from campata.stores.graph.base import GraphStoreError, RdfFormat, ResultFormat
+from campata.stores.graph.base import GraphStoreError, RdfFormat, ResultFormat, SparqlTimeoutError
 from campata.stores.graph.remote import RemoteGraphStore
+from tests.backend.fuseki import SHORT_TIMEOUT_MS, FusekiEndpoint
 from tests.backend.servers import OxigraphEndpoint, free_port, oxigraph_server
 
 G = "https://campata.example/graph/model/1"
@@ -61,3 +64,24 @@ def test_graphs_written_through_one_client_are_seen_by_another(remote_graph: Rem
     other = RemoteGraphStore(*oxigraph_endpoint)
     assert other.named_graphs() == [G]
     other.close()
+
+
+@pytest.mark.parametrize(("query", "where"), [
+    # COUNT computes every row before its one solution: the server answers 503 before any solution.
+    ("SELECT (COUNT(*) AS ?n) WHERE { ?a ?b ?c . ?d ?e ?f . ?g ?h ?i }", "before the answer"),
+    # Solutions stream from the start: the server cuts the answer it has begun (status 200 sent).
+    ("SELECT * WHERE { ?a ?b ?c . ?d ?e ?f . ?g ?h ?i }", "in the answer"),
+])
+def test_a_query_the_server_stops_at_its_own_time_limit_is_a_timeout(
+    fuseki_graph: RemoteGraphStore, fuseki_endpoint: FusekiEndpoint, query: str, where: str
+) -> None:
+    # 200 triples: 200^3 = 8 million rows, far past what Fuseki does in its limit of SHORT_TIMEOUT_MS.
+    fuseki_graph.replace_graph(G, io.BytesIO(b"".join(
+        f'<http://example.org/s{i}> <http://example.org/p> "{i}" .\n'.encode() for i in range(200))), RdfFormat.NTRIPLES)
+    short = RemoteGraphStore(fuseki_endpoint.short_time_limit_query_url, fuseki_endpoint.update_url,
+                             fuseki_endpoint.store_url, timeout_s=60)
+    started = time.monotonic()
+    with pytest.raises(SparqlTimeoutError):
+        short.query(query, ResultFormat.JSON)
+    assert time.monotonic() - started < SHORT_TIMEOUT_MS / 1000 + 10, f"the server did not stop it ({where})"
+    short.close()

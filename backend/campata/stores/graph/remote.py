@@ -23,15 +23,20 @@ the error too, so that it reads alike whatever the server) or :class:`RdfSyntaxE
 connection failures and 5xx are :class:`GraphStoreError`; a query past its time limit is
 :class:`SparqlTimeoutError`. The time limit is enforced here (the connection is dropped at the
 deadline, checked between solutions and on every network read); stopping the evaluation on the server is
-the server's business (``oxigraph serve --timeout-s``). A graph replace is all-or-nothing when the
-server's PUT is (Oxigraph applies it in one transaction).
+the server's business (``oxigraph serve --timeout-s``; Fuseki's ``arq:queryTimeout``). A query the
+server stops at its own limit is :class:`SparqlTimeoutError` too, whether the server says so in its
+status (Fuseki: 503 ``Query timed out``) or at the end of an answer it had begun. A graph replace
+is all-or-nothing when the server's PUT is (Oxigraph applies it in one transaction, Fuseki with TDB2
+in one write transaction: the conformance suite checks a bad upload keeps the old graph on both).
 
 Queries from clients (``/sparql``) are sent by a query worker process (:mod:`.query_workers`, reading
 :class:`RemoteEndpoints`): at the deadline the worker is killed, which closes the connection, and
 what the worker reads of the answer counts against its memory limit. What the server does with a
 query whose client has gone is the server's: Oxigraph 0.5 goes on evaluating it (oxigraph issue
 #1874), and its ``--timeout-s`` does not stop an evaluation that has no solution yet either
-(measured with 0.5.13 on a cartesian product under ``COUNT`` or an unsatisfiable ``FILTER``).
+(measured with 0.5.13 on a cartesian product under ``COUNT`` or an unsatisfiable ``FILTER``);
+Fuseki 5.6 stops such a ``COUNT`` at its ``arq:queryTimeout`` after the client has gone (measured:
+a 3 s limit, the client gone at 1 s, 503 logged at 3.02 s and the server idle from then on).
 """
 
 from __future__ import annotations
@@ -197,7 +202,7 @@ class RemoteGraphStore(GraphStore):
                     answer = _parse_answer(reader, media_type, form)
                     return _answers.collect(answer, limit=limit, deadline=deadline)
                 except SyntaxError as error:
-                    if reader.timed_out or "cancel" in str(error).lower():
+                    if reader.timed_out or _stopped_by_the_server(str(error), reader.tail):
                         raise SparqlTimeoutError("the query ran past its time limit") from None
                     raise GraphStoreError(f"the SPARQL endpoint sent a malformed answer: {error}") from None
                 except OSError as error:
@@ -295,7 +300,7 @@ class RemoteGraphStore(GraphStore):
         message = response.text.strip()[:2000] or response.reason_phrase
         if response.status_code == 400:
             raise syntax_error(message)
-        if response.status_code in (408, 504) or "timeout" in message.lower() or "cancelled" in message.lower():
+        if response.status_code in (408, 504) or _stopped_by_the_server(message, b""):
             raise SparqlTimeoutError(f"{action}: the endpoint gave up ({response.status_code}): {message}")
         raise GraphStoreError(f"{action} failed at {response.request.url} ({response.status_code}): {message}")
 
@@ -330,6 +335,8 @@ class _DeadlineReader:
         self._deadline = deadline
         self._buffer = b""
         self.timed_out = False
+        self.tail = b""
+        """The last bytes read: where a server that stops a query mid-answer says so."""
 
     def read(self, size: int = -1) -> bytes:
         if time.monotonic() > self._deadline:
@@ -344,10 +351,22 @@ class _DeadlineReader:
             out, self._buffer = self._buffer, b""
         else:
             out, self._buffer = self._buffer[:size], self._buffer[size:]
+        self.tail = (self.tail + out)[-_TAIL_BYTES:]
         return out
 
     def readable(self) -> bool:
         return True
+
+
+_TAIL_BYTES = 512
+
+
+def _stopped_by_the_server(message: str, tail: bytes) -> bool:
+    """Whether an error message or the end of a cut answer says that the server stopped the query
+    at its own time limit. Fuseki 5.6 answers 503 ``Query timed out`` before the first solution and,
+    past it, ends the answer it has begun with ``## Query cancelled due to timeout during execution``."""
+    said = (message + tail.decode("utf-8", "replace")).lower()
+    return any(words in said for words in ("timeout", "timed out", "cancel"))
 
 
 def _parse_answer(reader: _DeadlineReader, media_type: str, form: QueryForm) -> object:
