@@ -34,7 +34,7 @@ JVM_OPTIONS = ["-Xmx1g", "-XX:+UseSerialGC", "-Xshare:auto"]
 SHORT_TIMEOUT_MS = 500
 """The time limit of the second query service, ``/campata-short/query``."""
 READY_TIMEOUT_S = 120.0
-"""The JVM's start and Fuseki's first query take 10-15 s on a loaded two-core machine."""
+"""The JVM's start and Fuseki's first query took 5-20 s here on a loaded two-core machine."""
 
 # The Fuseki configuration (Fuseki's configuration vocabulary and Jena's TDB2 assembler).
 CONFIG_TTL = """\
