@@ -83,6 +83,11 @@ T = TypeVar("T")
 _RDF_FORMATS = {RdfFormat.NTRIPLES: ox.RdfFormat.N_TRIPLES, RdfFormat.TURTLE: ox.RdfFormat.TURTLE}
 
 
+FLUSH_EVERY_UPDATES = 100
+FLUSH_AFTER_S = 30.0
+"""How often SPARQL updates are flushed to disk at the latest (see `_flush_now_and_then`)."""
+
+
 class EmbeddedGraphStore(GraphStore):
     """pyoxigraph store at ``path`` (created if missing), or in memory when ``path`` is None.
 
@@ -112,6 +117,8 @@ class EmbeddedGraphStore(GraphStore):
         self._query_slots = threading.BoundedSemaphore(max_query_threads)
         self._generation = 0
         """Moves on after every write: a snapshot of an older generation is out of date."""
+        self._unflushed = 0
+        self._unflushed_since = 0.0
         self._snapshots: _Snapshots | None = None
         self._snapshots_lock = threading.Lock()
         if read_only:
@@ -284,13 +291,30 @@ class EmbeddedGraphStore(GraphStore):
         refuse_load(update)
         with self._write_lock:
             try:
-                self._open_store().update(update)
+                store = self._open_store()
+                store.update(update)
+                self._flush_now_and_then(store)
             except SyntaxError as error:
                 raise SparqlSyntaxError(str(error)) from None
             except OSError as error:
                 raise GraphStoreError(f"the graph store failed: {error}") from error
             finally:
                 self._generation += 1
+
+    def _flush_now_and_then(self, store: ox.Store) -> None:
+        """Write RocksDB's buffers of updates to disk every FLUSH_EVERY_UPDATES updates or
+        FLUSH_AFTER_S seconds. Unflushed, they grow the process with every photo ingested: 800
+        updates of 60 triples (13 KB) took it from 65 to 113 MiB resident, flushed every 100 to
+        81 MiB, in the same time (1.6-1.7 s, 2026-12-20)."""
+        if self._path is None:
+            return
+        self._unflushed += 1
+        now = time.monotonic()
+        if self._unflushed == 1:
+            self._unflushed_since = now
+        if self._unflushed >= FLUSH_EVERY_UPDATES or now - self._unflushed_since >= FLUSH_AFTER_S:
+            store.flush()
+            self._unflushed = 0
 
     def replace_graph(self, graph_iri: str, data: Path | BinaryIO, rdf_format: RdfFormat) -> None:
         graph = _named_node(graph_iri)
