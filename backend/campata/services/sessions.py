@@ -165,6 +165,21 @@ def _triples(s: SessionSummary) -> list[str]:
     return t
 
 
+MAX_META_FIELD_BYTES = 64 * 1024
+"""The most of a meta record's ``created``, ``source``, ``receiver`` or ``device`` kept in the graph
+(a receiver or device says what it is in a few hundred bytes; the graph store reads at most 16 MiB
+per statement)."""
+
+
+def _check_meta_sizes(meta: dict[str, Any]) -> None:
+    for field in ("created", "source", "receiver", "device"):
+        value = meta.get(field)
+        size = len(value.encode() if isinstance(value, str) else json.dumps(value).encode()) if value is not None else 0
+        if size > MAX_META_FIELD_BYTES:
+            raise InvalidSessionError(
+                f"line 1: the meta record's {field} takes {size} bytes; at most {MAX_META_FIELD_BYTES} are kept")
+
+
 def create_session(platform: Platform, data: bytes, *, author: str,
                    choosable_scenes: set[str] | None = None) -> tuple[SessionSummary, bool]:
     """Stores a session log; returns (summary, created). The same bytes again: (stored one, False).
@@ -176,6 +191,7 @@ def create_session(platform: Platform, data: bytes, *, author: str,
         pass
     info = summarize(data)
     meta = info["meta"]
+    _check_meta_sizes(meta)
     summary = SessionSummary(
         id=session_id, author=author, uploaded_at=datetime.now(UTC).isoformat(timespec="milliseconds").replace("+00:00", "Z"),
         size_bytes=len(data), duration_s=float(info["duration_s"]), records=info["records"], source=str(meta.get("source")),

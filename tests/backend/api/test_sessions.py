@@ -76,7 +76,10 @@ def test_what_is_not_a_session_log_is_refused_with_its_line_and_nothing_is_store
     no_meta = "".join(good[1:]).encode()
     back_in_time = "".join(good[:3] + [good[4], good[3]] + good[5:]).encode()
     broken = "".join(good[:2] + ["{not json\n"] + good[2:]).encode()
-    for data, where in ((no_meta, "line 1"), (back_in_time, "line 5"), (broken, "line 3")):
+    huge = json.loads(good[0])
+    huge["device"] = {"userAgent": "x" * (17 << 20)}  # past the graph store's 16 MiB per statement
+    huge_meta = "".join([json.dumps(huge) + "\n"] + good[1:]).encode()
+    for data, where in ((no_meta, "line 1"), (back_in_time, "line 5"), (broken, "line 3"), (huge_meta, "line 1: the meta record's device")):
         answer = post(client, inspector, data)
         assert answer.status_code == 422 and answer.json()["detail"].startswith(where), answer.text
     assert post(client, viewer, session_log(info)).status_code == 403
