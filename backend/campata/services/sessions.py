@@ -165,6 +165,16 @@ def _triples(s: SessionSummary) -> list[str]:
     return t
 
 
+def _utc_ms(instant: datetime) -> str:
+    """An instant as the API writes it, to the millisecond in UTC: the graph store gives it back in
+    canonical form, without trailing zeros (…28.770Z reads …28.77Z).
+
+    >>> _utc_ms(datetime.fromisoformat("2026-12-20T03:29:28.77Z"))
+    '2026-12-20T03:29:28.770Z'
+    """
+    return instant.astimezone(UTC).isoformat(timespec="milliseconds").replace("+00:00", "Z")
+
+
 MAX_META_FIELD_BYTES = 64 * 1024
 """The most of a meta record's ``created``, ``source``, ``receiver`` or ``device`` kept in the graph
 (a receiver or device says what it is in a few hundred bytes; the graph store reads at most 16 MiB
@@ -193,7 +203,7 @@ def create_session(platform: Platform, data: bytes, *, author: str,
     meta = info["meta"]
     _check_meta_sizes(meta)
     summary = SessionSummary(
-        id=session_id, author=author, uploaded_at=datetime.now(UTC).isoformat(timespec="milliseconds").replace("+00:00", "Z"),
+        id=session_id, author=author, uploaded_at=_utc_ms(datetime.now(UTC)),
         size_bytes=len(data), duration_s=float(info["duration_s"]), records=info["records"], source=str(meta.get("source")),
         created=meta.get("created") if isinstance(meta.get("created"), str) else None,
         receiver=meta.get("receiver") if isinstance(meta.get("receiver"), dict) else None,
@@ -232,7 +242,7 @@ def _summary(row: dict[str, Any]) -> SessionSummary:
     scene = row["scene"]
     prefix = vocab.scene_iri("")
     return SessionSummary(
-        id=row["sha"], author=row["author"], uploaded_at=str(row["at"]), size_bytes=int(row["size"]),
+        id=row["sha"], author=row["author"], uploaded_at=_utc_ms(datetime.fromisoformat(str(row["at"]))), size_bytes=int(row["size"]),
         duration_s=float(row["duration"]), records=json.loads(str(row["counts"])), source=row["source"],
         created=row["created"], receiver=json.loads(str(row["receiver"])) if row["receiver"] is not None else None,
         device=json.loads(str(row["device"])) if row["device"] is not None else None,
