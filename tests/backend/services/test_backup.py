@@ -121,9 +121,10 @@ def test_backup_online_and_restore_into_fresh_stores(any_platform, request, make
 
 def test_a_statement_longer_than_the_graph_stores_rdf_parser_reads_is_restored(any_platform, request, make_platform,
                                                                                  fresh_stores, tmp_path: Path) -> None:
-    """A session log whose meta line names a 17 MiB device record: stored by SPARQL Update, whose
-    parser has no bound, but longer than the 16 MiB statement the stores' N-Triples loader reads
-    (it failed the restore with "Reached the buffer maximal size"). The restore loads it whole."""
+    """A session whose device record is 17 MiB, as platforms stored it before session uploads
+    refused meta fields over 64 KiB: written by SPARQL Update, whose parser has no bound, but longer
+    than the 16 MiB statement the stores' N-Triples loader reads (it failed the restore with
+    "Reached the buffer maximal size"). The restore loads it whole."""
     import json
 
     from campata.services import sessions
@@ -131,10 +132,13 @@ def test_a_statement_longer_than_the_graph_stores_rdf_parser_reads_is_restored(a
     kind = request.node.callspec.params["any_platform"]
     p = any_platform
     device = {"userAgent": "u" * (17 * 1024 * 1024)}
-    meta = {"type": "meta", "format": "campata-session", "version": 1, "source": "device", "device": device}
+    meta = {"type": "meta", "format": "campata-session", "version": 1, "source": "device", "device": {"userAgent": "u"}}
     log = (json.dumps(meta) + "\n" + json.dumps({"type": "xr", "t": 1.0}) + "\n").encode()
     stored, _ = sessions.create_session(p, log, author="ines")
-    assert stored.device == device
+    session, predicate = f"<{sessions.session_iri(stored.id)}>", f"<{vocab.CAMPATA}device>"
+    p.graph.update(f"DELETE WHERE {{ GRAPH <{sessions.SESSIONS_GRAPH}> {{ {session} {predicate} ?d }} }}")
+    p.graph.update(f"INSERT DATA {{ GRAPH <{sessions.SESSIONS_GRAPH}> {{ {session} {predicate} "
+                   f"{json.dumps(json.dumps(device, sort_keys=True))}^^<{vocab.RDF}JSON> }} }}")
     ingest_image(p, _photo(1), filename="p.jpg")
     backup_service.backup(p, tmp_path / "b")
     source = snapshot(p, tmp_path / "source-dump")
