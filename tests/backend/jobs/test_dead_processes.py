@@ -142,6 +142,10 @@ def test_a_killed_import_leaves_no_converter_and_its_job_is_taken_over_at_the_ne
     index_path = settings_for(data).index_path
 
     def converting() -> list | None:
+        if cli.poll() is not None:
+            out, err = cli.communicate()
+            raise AssertionError(f"campata import-ifc ended (exit {cli.returncode}) before it was seen converting: "
+                                 f"{out.decode()[-1000:]} {err.decode()[-2000:]}")
         try:
             db = sqlite3.connect(index_path, timeout=1)
             try:
@@ -154,8 +158,15 @@ def test_a_killed_import_leaves_no_converter_and_its_job_is_taken_over_at_the_ne
 
     try:
         job_id, children = _wait_until(converting, 120, "the import job to be converting")
-    finally:
+    except AssertionError as timed_out:
+        jobs = sqlite3.connect(index_path, timeout=5).execute("SELECT status, stage, message FROM jobs").fetchall() \
+            if index_path.exists() else "no index yet"
         cli.kill()
+        out, err = cli.communicate()
+        raise AssertionError(f"{timed_out}; jobs: {jobs}; the CLI wrote: {out.decode()[-1000:]} {err.decode()[-2000:]}") from None
+    finally:
+        if cli.poll() is None:
+            cli.kill()
         cli.wait()
     assert children, "the converter runs in a child process"
     for child in children:
