@@ -11,6 +11,7 @@
 import { expect, test, type Page } from '@playwright/test';
 import { PHOTO_SYNC_TAG } from '../../src/capture/background-upload.ts';
 import { startPlatform, type RunningPlatform } from '../support/platform.ts';
+import { signInAsInspector } from '../support/sign-in.ts';
 import { makePose, intrinsicsOfFov, posedJpeg } from '../browser/support.ts';
 
 let platform: RunningPlatform;
@@ -22,14 +23,7 @@ test.afterAll(async () => {
 });
 
 const PASSWORD = 'a field inspector passphrase';
-
-async function signIn(page: Page): Promise<void> {
-  await platform.setPassword('inspector', PASSWORD);
-  await page.fill('#signin input[name=name]', 'inspector');
-  await page.fill('#signin input[name=password]', PASSWORD);
-  await page.click('#signin button[type=submit]');
-  await expect(page.locator('#user')).toHaveText('Signed in as inspector (inspector).');
-}
+const signIn = (page: Page) => signInAsInspector(page, platform, PASSWORD);
 
 const waitingOnDevice = (page: Page) => page.evaluate(() => new Promise<number>((resolve, reject) => {
   const req = indexedDB.open('campata-capture');

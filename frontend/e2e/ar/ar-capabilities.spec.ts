@@ -8,6 +8,7 @@
 import { expect, test, type Page } from '@playwright/test';
 import { PNG } from 'pngjs';
 import { startPlatform, type RunningPlatform } from '../support/platform.ts';
+import { signInAsInspector } from '../support/sign-in.ts';
 
 let platform: RunningPlatform;
 test.beforeAll(async () => {
@@ -18,14 +19,7 @@ test.afterAll(async () => {
 });
 
 const PASSWORD = 'an inspector passphrase';
-
-async function signIn(page: Page): Promise<void> {
-  await platform.setPassword('inspector', PASSWORD);
-  await page.fill('#signin input[name=name]', 'inspector');
-  await page.fill('#signin input[name=password]', PASSWORD);
-  await page.click('#signin button[type=submit]');
-  await expect(page.locator('#user')).toHaveText('Signed in as inspector (inspector).');
-}
+const signIn = (page: Page) => signInAsInspector(page, platform, PASSWORD);
 
 test('without Web Bluetooth the page says so, keeps Start AR and the preview, and signs in', async ({ browser }, testInfo) => {
   const context = await browser.newContext({ baseURL: platform.url, viewport: { width: 412, height: 915 } });

@@ -25,8 +25,6 @@ export interface ReplayRuntime {
   setTime(ms: number): void;
   /** Runs the queued animation-frame callbacks once at the current time; returns how many ran. */
   step(): number;
-  /** Receiver values `play` has handed the page. */
-  bleDelivered: number;
   recenter(): void;
   /** From now on, reads of this characteristic wait at the gate until `play` lets them through. */
   gateReads(uuid: string): void;
@@ -105,7 +103,6 @@ async function deliver(t: number, length: number, timeout_ms: number): Promise<v
   runtime.setTime(t * 1000);
   Object.defineProperty(characteristic, 'value', { configurable: true, get: () => value });
   characteristic.dispatchEvent(new Event('characteristicvaluechanged', { bubbles: true }));
-  runtime.bleDelivered++;
 }
 
 // iwer always reports a tracked position; a logged frame of lost tracking says `emulatedPosition`.
@@ -132,7 +129,6 @@ const runtime: ReplayRuntime = {
     for (const cb of callbacks) cb(performance.now());
     return callbacks.length;
   },
-  bleDelivered: 0,
   recenter() {
     device.recenter();
   },

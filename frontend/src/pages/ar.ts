@@ -34,6 +34,7 @@ import { PoseHistory } from '../capture/pose-history.ts';
 import { RearCamera } from '../capture/rear-camera.ts';
 import { UploadQueue, platformSender } from '../capture/upload-queue.ts';
 import { PHOTO_UPLOAD_LOCK, requestPhotoSync } from '../capture/background-upload.ts';
+import { onSignInForm } from '../ui/signin-form.ts';
 
 const el = <T extends HTMLElement>(selector: string): T => {
   const found = document.querySelector<T>(selector);
@@ -213,14 +214,8 @@ async function checkSignIn(): Promise<void> {
     }
   }
 }
-el<HTMLFormElement>('#signin').addEventListener('submit', (event) => {
-  event.preventDefault();
-  const form = event.currentTarget as HTMLFormElement;
-  const fields = new FormData(form);
-  platform.signIn(String(fields.get('name') ?? '').trim(), String(fields.get('password') ?? ''))
-    .then(() => { form.reset(); return checkSignIn(); })
-    .catch((error: unknown) => tell(say.signInFailed(error instanceof Error ? error.message : String(error))));
-});
+onSignInForm(el<HTMLFormElement>('#signin'), (name, password) => platform.signIn(name, password), checkSignIn,
+  (message) => tell(say.signInFailed(message)));
 el('#signout').addEventListener('click', () => {
   void platform.signOut().catch(() => undefined).finally(() => void checkSignIn());
 });

@@ -10,6 +10,7 @@ import { RtkConnection } from '../rtk/connection.ts';
 import type { BleRecord, FixRecord } from '../session/types.ts';
 import { SessionWriter, newMeta } from '../session/write.ts';
 import { applyText, say } from '../ui/text.ts';
+import { onSignInForm } from '../ui/signin-form.ts';
 
 const el = <T extends HTMLElement>(selector: string): T => {
   const found = document.querySelector<T>(selector);
@@ -37,14 +38,8 @@ async function checkSignIn(): Promise<void> {
     userLine.textContent = ended ? say.sessionEnded : say.signInFailed(error instanceof Error ? error.message : String(error));
   }
 }
-el<HTMLFormElement>('#signin').addEventListener('submit', (event) => {
-  event.preventDefault();
-  const form = event.currentTarget as HTMLFormElement;
-  const fields = new FormData(form);
-  platform.signIn(String(fields.get('name') ?? '').trim(), String(fields.get('password') ?? ''))
-    .then(() => { form.reset(); return checkSignIn(); })
-    .catch((error: unknown) => { userLine.textContent = say.signInFailed(error instanceof Error ? error.message : String(error)); });
-});
+onSignInForm(el<HTMLFormElement>('#signin'), (name, password) => platform.signIn(name, password), checkSignIn,
+  (message) => { userLine.textContent = say.signInFailed(message); });
 el('#signout').addEventListener('click', () => {
   void platform.signOut().catch(() => undefined).finally(() => void checkSignIn());
 });
