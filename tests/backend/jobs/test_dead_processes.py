@@ -25,6 +25,7 @@ from campata.owners import file_tag, host_digest, owner_alive, owner_token, tag_
 from tests.backend.services.helpers import HOUSE_SAMPLE, TEST_PEPPER, settings_for
 
 REPO = Path(__file__).resolve().parents[3]
+OFFICE_SAMPLE = "ifc/web-ifc-buildings/Office_A_20110811.ifc"
 CAMPATA = Path(sys.executable).parent / "campata"
 
 
@@ -137,7 +138,9 @@ def test_a_killed_import_leaves_no_converter_and_its_job_is_taken_over_at_the_ne
     from campata.platform import open_platform
 
     data = tmp_path / "data"
-    cli = subprocess.Popen([str(CAMPATA), "import-ifc", str(shared_data / HOUSE_SAMPLE), "--scene", "Houses"],
+    # The 3.9 MB office building: its conversion lasts long enough to be caught (the house's ended
+    # before the poll saw it, once in a few quiet runs).
+    cli = subprocess.Popen([str(CAMPATA), "import-ifc", str(shared_data / OFFICE_SAMPLE), "--scene", "Offices"],
                            cwd=REPO, env=_env(data), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     index_path = settings_for(data).index_path
 
